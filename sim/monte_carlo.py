@@ -85,7 +85,7 @@ def _one_run(args):
         if m == "paper":
             out[m] = (paper_errors_by_laps(dwells, truth, scenario.latitude_deg, spec.laps), np.full(spec.laps, np.nan))
         elif m == "kalman":
-            g = (spec.profile or load_noise_profile(scenario.profile)).gyro.g_sensitivity_max_dps_per_g
+            g = (spec.profile or load_noise_profile(scenario.profile)).gyro.g_sensitivity_sd_dps_per_g
             out[m] = kalman_errors_by_laps(dwells, truth, scenario.latitude_deg, spec.laps, g)
         else:
             raise ValueError(f"unknown method {m!r}")

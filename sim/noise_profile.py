@@ -10,6 +10,8 @@ simulated unit draws its own values, uniformly, with the seed.
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from companion.exceptions import ConfigError
 from companion.shipped import shipped_config_dir
 from companion.yaml_fields import Fields, load_yaml_mapping
@@ -32,6 +34,11 @@ class GyroNoise:
     outlier_probability: float
     outlier_magnitude_dps: float
     vibration_noise_dps: float
+
+    @property
+    def g_sensitivity_sd_dps_per_g(self) -> float:
+        """S.d. of the per-unit g-sensitivity draw (uniform within +-max, world.py): what a recording states."""
+        return float(self.g_sensitivity_max_dps_per_g / np.sqrt(3.0))
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,7 @@ def build_sim_rig(
 def sim_sensors(scenario: SimScenario, profile: NoiseProfile) -> dict:
     """The recording's `sensors` metadata for a simulated rig: what a real rig would state of its parts."""
     return {"simulated": True, "profile": scenario.profile, "seed": scenario.seed,
-            "gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_max_dps_per_g}
+            "gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g}
 
 
 def simulate_recording(
