@@ -52,7 +52,7 @@ def _job(args):
     paper_s, ordered_s = schedules(profile)
     d_p, truth_p, lap_p = simulate_dwells(sc, laps_paper, paper_s)
     d_o, truth_o, lap_o = simulate_dwells(sc, laps_ordered, ordered_s)
-    g_sens = load_noise_profile(profile).gyro.g_sensitivity_max_dps_per_g
+    g_sens = load_noise_profile(profile).gyro.g_sensitivity_sd_dps_per_g
     a = paper_errors_by_laps(d_p, truth_p, LAT, laps_paper)
     b = kalman_errors_by_laps(d_p, truth_p, LAT, laps_paper, g_sens)
     c = kalman_errors_by_laps(d_o, truth_o, LAT, laps_ordered, g_sens)

@@ -1,7 +1,7 @@
-"""`north-finder` command line: run, simulate, replay.
+"""`north-finder` command line: run, simulate, replay, analyze, allan, calibrate, hw-check.
 
 Exit status: 0 success, 2 bad input or a failed procedure (message on stderr naming what and where),
-1 for anything unexpected (a bug: the traceback is printed).
+3 hw-check found a part that failed, 1 for anything unexpected (a bug: the traceback is printed).
 """
 
 import argparse
@@ -9,6 +9,8 @@ import json
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from companion.calibration_file import load_accel_calibration
 from companion.exceptions import NorthFinderError
@@ -79,7 +81,114 @@ def _parser() -> argparse.ArgumentParser:
     al.add_argument("--no-plots", action="store_true")
     al.add_argument("--json", action="store_true", help="print the figures per axis as one JSON object")
     al.set_defaults(func=_cmd_allan)
+    cal = sub.add_parser("calibrate", help="accelerometer calibration sweep (Algorithm A1), ellipsoid fit (Eq. A1), temperature model refit")
+    cal.add_argument("--config", help="service config YAML (default: the shipped config/sim.yaml)")
+    cal.add_argument("--out", help="calibration file to write (default: the config's accel_calibration)")
+    cal.add_argument("--step", type=int, default=40, help="roll/pitch steps between points (default 40: 13 x 13 = 169 points)")
+    cal.add_argument("--samples", type=int, default=30, help="samples averaged per point (default 30)")
+    cal.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    cal.set_defaults(func=_cmd_calibrate)
+
+    hw = sub.add_parser("hw-check", help="probe the gyro, accelerometer and steppers; exit non-zero if any failed")
+    hw.add_argument("--config", help="service config YAML with hardware: pi (or emulated)")
+    hw.set_defaults(func=_cmd_hw_check)
     return p
+
+
+def _cmd_calibrate(args) -> int:
+    from companion.calibration_file import save_accel_calibration
+    from companion.calibration_history import append_to_history, history_path_for
+    from companion.config import load_config
+    from companion.northfinding.accel_temperature_fit import accel_temperature_fit
+    from companion.northfinding.ellipsoid_fit import ellipsoid_fit
+    from companion.procedure.accel_calibration import calibration_sweep
+    from companion.rig_factory import open_configured_rig
+
+    config = load_config(args.config)
+    out = Path(args.out) if args.out else config.accel_calibration
+    if out is None:
+        raise NorthFinderError(f"{config.source}: accel_calibration is null (the shipped Table 1); pass --out or set accel_calibration to the file to write")
+    _check_positive(args.step, "--step")
+    _check_positive(args.samples, "--samples")
+    history_path = history_path_for(out)
+    from companion.calibration_history import load_history
+
+    load_history(history_path)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise NorthFinderError(f"{out.parent}: cannot create the calibration directory: {exc.strerror or exc}") from None
+    rig = open_configured_rig(config)
+    try:
+        def point(i, n):
+            if not args.json and (i % 13 == 0 or i == n):
+                print(f"point {i}/{n}", flush=True)
+        sweep = calibration_sweep(rig.turntable, rig.imu, args.step, args.samples, on_point=point)
+    finally:
+        rig.close()
+    fit = ellipsoid_fit(sweep.accel_g)
+    temp_c = float(np.mean(sweep.temp_c))
+    history = append_to_history(history_path, fit, temp_c, time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+    tfit = accel_temperature_fit([c.temp_c for c in history], [c.centre_g for c in history], [c.radii_g for c in history])
+    n_used = sum(tfit.used)
+    source = (f"north-finder calibrate: {n_used} of {len(history)} calibrations ({history_path.name}), "
+              f"{tfit.temperature_span_c[0]:.1f}..{tfit.temperature_span_c[1]:.1f} degC"
+              + ("" if tfit.slope_measured else "; temperature slopes not measurable yet (need calibrations >= 1 degC apart): set to 0"))
+    save_accel_calibration(out, tfit.model, source)
+    result = {"calibration_file": str(out), "history_file": str(history_path), "points": fit.n_points, "temp_c": temp_c,
+              "centre_g": fit.centre_g, "radii_g": fit.radii_g, "rms_residual": fit.rms_residual,
+              "calibrations_used": n_used, "calibrations_total": len(history), "slope_measured": tfit.slope_measured}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"ellipsoid fit of {fit.n_points} points at {temp_c:.2f} degC: centre {np.round(fit.centre_g, 5).tolist()} g, "
+              f"radii {np.round(fit.radii_g, 5).tolist()}, rms residual {fit.rms_residual:.2e}")
+        print(f"wrote {out} ({source})")
+    return 0
+
+
+def _cmd_hw_check(args) -> int:
+    from companion.config import load_config
+    from companion.hardware.hw_check import hw_check
+
+    config = load_config(args.config)
+    settings = config.rig
+    if config.hardware == "pi":
+        from companion.hardware.clock import MonotonicClock
+        from companion.hardware.gpio_stepper import request_stepper_lines
+
+        def open_i2c():
+            import smbus2
+            return smbus2.SMBus(settings.gyro.i2c_bus)
+
+        def open_accel():
+            a = settings.accel
+            if a.transport == "i2c":
+                import smbus2
+                return smbus2.SMBus(a.i2c_bus)
+            import spidev
+            spi = spidev.SpiDev()
+            spi.open(a.spi_bus, a.spi_device)
+            spi.mode = 0
+            spi.max_speed_hz = a.spi_speed_hz
+            return spi
+
+        lines = hw_check(settings, MonotonicClock(), open_i2c, open_accel, request_stepper_lines)
+    elif config.hardware == "emulated":
+        from sim.emulated_rig import emulated_buses
+        from sim.world import SimWorld
+
+        world = SimWorld(config.simulation, stepper_time=False)
+        _, _, requests, buses = emulated_buses(world, settings)
+        by_name = {w.name: r for w, r in zip((settings.roll, settings.pitch, settings.yaw), requests)}
+        lines = hw_check(settings, world.clock, lambda: buses.i2c, lambda: buses.accel, lambda w: by_name[w.name])
+    else:
+        raise NorthFinderError(f"{config.source}: hw-check checks device drivers; hardware: {config.hardware} has none (use pi or emulated)")
+    for line in lines:
+        print(f"{'ok  ' if line.ok else 'FAIL'} {line.part}: {line.detail}")
+    failed = [line.part for line in lines if not line.ok]
+    print("all parts answered" if not failed else f"failed: {', '.join(failed)}")
+    return 0 if not failed else 3
 
 
 def _cmd_replay(args) -> int:
@@ -121,25 +230,26 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from dataclasses import replace
 
     from companion.config import load_config
 
     config = load_config(args.config)
-    if config.hardware != "sim":
-        raise NorthFinderError(f"{config.source}: hardware: {config.hardware!r} needs the device drivers, which this build does not have yet; use hardware: sim")
-    from sim.noise_profile import load_noise_profile
-    from sim.rig import build_sim_rig, sim_sensors
+    from companion.rig_factory import open_configured_rig
 
-    scenario = config.simulation
-    if args.profile:
-        load_noise_profile(args.profile)
-        scenario = replace(scenario, profile=args.profile)
+    if args.profile and config.simulation is None:
+        raise NorthFinderError(f"--profile applies to a simulated rig; {config.source} has hardware: {config.hardware}")
+    rig = open_configured_rig(config, args.profile)
+    try:
+        return _run_on_rig(args, config, rig)
+    finally:
+        rig.close()
+
+
+def _run_on_rig(args, config, rig) -> int:
     laps = args.laps if args.laps is not None else config.procedure.laps
     _check_positive(laps, "--laps")
     out = Path(args.out) if args.out else _new_run_dir(config.recordings_dir)
     accel_model = load_accel_calibration(config.accel_calibration)
-    rig = build_sim_rig(scenario, config.procedure.release_coils_when_dwelling, config.procedure.settle_s)
     from companion.procedure.acquisition import DwellCollector
     from companion.procedure.north_finding_run import run_acquisition
     from companion.procedure.stop_rule import StopRule
@@ -150,7 +260,7 @@ def _cmd_run(args) -> int:
 
     pr = config.procedure
     collector = DwellCollector()
-    sensors = sim_sensors(scenario, rig.world.profile)
+    sensors = rig.sensors
 
     def decided(d):
         if not args.json and d.sigma_deg is not None:
@@ -163,8 +273,8 @@ def _cmd_run(args) -> int:
         rig.turntable, rig.imu, rig.clock, accel_model, pr.schedule, laps, out,
         latitude_deg=config.latitude_deg,
         sensors=sensors,
-        notes=f"north-finder run on the simulator ({config.source})",
-        truth_heading_deg=rig.world.sensor_heading_deg,
+        notes=f"north-finder run, hardware: {rig.kind} ({config.source})",
+        truth_heading_deg=rig.truth_heading_deg,
         on_position=progress,
         stop_after_lap=stop,
         collector=collector,
@@ -176,10 +286,17 @@ def _cmd_run(args) -> int:
         print(f"leveled in {run.leveling.iterations} iteration(s) to roll {run.leveling.roll_deg:+.2f}, pitch {run.leveling.pitch_deg:+.2f} deg; "
               f"{(run.ended_s - run.started_s) / 3600:.2f} h of virtual time in {wall:.1f} s; recording {run.directory}")
     ended_by = stop.last.reason if stop.last is not None else ""
+    for c in run.closures:
+        if not c.ok:
+            print(f"north-finder: warning: lap {c.lap} did not close: tilt changed {c.tilt_change_deg:.2f} deg between positions 0 and 16 "
+                  f"({c.yaw_steps_in_lap} yaw steps): a stage slipped; that lap is suspect", file=sys.stderr)
+    for m in collector.missing:
+        print(f"north-finder: warning: lap {m.lap} position {m.position} missing: {m.reason}", file=sys.stderr)
     if not args.json:
         print(f"stopped: {ended_by}")
     _print_result(result, rec.meta.truth_heading_deg, args.json,
-                  {"recording": str(run.directory), "profile": scenario.profile, "stop_reason": ended_by})
+                  {"recording": str(run.directory), "hardware": rig.kind, "stop_reason": ended_by,
+                   **({"profile": rig.sensors.get("profile")} if rig.world is not None else {})})
     return 0
 
 

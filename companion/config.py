@@ -14,7 +14,7 @@ from companion.yaml_fields import Fields, load_yaml_mapping
 
 METHODS = ("paper", "kalman")
 SCHEDULES = ("paper", "ordered")
-HARDWARE = ("sim", "pi")
+HARDWARE = ("sim", "emulated", "pi")
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,7 @@ class ServiceConfig:
     recordings_dir: Path
     hardware: str
     simulation: object | None
+    rig: object | None = None
 
 
 def default_config_path() -> Path:
@@ -81,12 +82,19 @@ def load_config(path=None) -> ServiceConfig:
         raise root.error("accel_calibration", f"must be a file path or null, got {calib!r}")
     hardware = root.text("hardware", choices=HARDWARE)
     simulation = None
-    if hardware == "sim":
+    rig = None
+    if hardware in ("sim", "emulated"):
         from sim.scenario import scenario_from_fields
 
         simulation = scenario_from_fields(root.section("simulation"), latitude)
     else:
         root.raw("simulation", None)
+    if hardware in ("emulated", "pi"):
+        from companion.hardware.settings import rig_settings_from_fields
+
+        rig = rig_settings_from_fields(root.section("pi"))
+    else:
+        root.raw("pi", None)
     config = ServiceConfig(
         source=path,
         latitude_deg=latitude,
@@ -96,6 +104,7 @@ def load_config(path=None) -> ServiceConfig:
         recordings_dir=Path(root.text("recordings_dir")),
         hardware=hardware,
         simulation=simulation,
+        rig=rig,
     )
     root.reject_unknown()
     return config

@@ -19,3 +19,23 @@ class MethodInputError(NorthFinderError):
 
 class TurntableError(NorthFinderError):
     """The turntable could not do what was asked (leveling failed, step limit reached, ...)."""
+
+
+class SensorError(NorthFinderError):
+    """A sensor did not answer, answered with the wrong identity, or gave an impossible reading.
+
+    The message names the device, bus and address (or chip select) and the value read. During a run a
+    SensorError fails the current position only (recorded as missing with this message as the reason).
+    """
+
+
+class SensorIOError(SensorError):
+    """Bus I/O kept failing (OSError) after the bounded retries."""
+
+
+class SensorIdentityError(SensorError):
+    """The device at the configured bus/address reports an unexpected id."""
+
+
+class SensorReadingError(SensorError):
+    """A reading is out of range or stuck: the device answers, but not with a measurement."""

@@ -27,7 +27,8 @@ MPU9250_TEMP_LSB_PER_C = 333.87
 class SimWorld:
     """Owns the virtual clock, the three steppers and the sensor error state of one simulated rig."""
 
-    def __init__(self, scenario: SimScenario, profile: NoiseProfile | None = None):
+    def __init__(self, scenario: SimScenario, profile: NoiseProfile | None = None, stepper_time: bool = True):
+        """stepper_time False: the motors' steps take no simulated time (a driver above them sleeps instead)."""
         self.scenario = scenario
         self.profile = profile if profile is not None else load_noise_profile(scenario.profile)
         self.clock = VirtualClock()
@@ -50,8 +51,9 @@ class SimWorld:
         self.temperature = SensorTemperature(scenario.temperature)
         self.vehicle = VehicleMotion(scenario.vehicle, vehicle_rng)
         self.earth_rate_ned_dps = earth_rate_ned_dps(scenario.latitude_deg)
-        rp = StepperSpec(scenario.roll_pitch_steps_per_rev, scenario.step_period_s, scenario.roll_pitch_backlash_steps, scenario.missed_step_probability)
-        yaw = StepperSpec(scenario.yaw_steps_per_rev, scenario.step_period_s, scenario.yaw_backlash_steps, scenario.missed_step_probability)
+        period = scenario.step_period_s if stepper_time else 0.0
+        rp = StepperSpec(scenario.roll_pitch_steps_per_rev, period, scenario.roll_pitch_backlash_steps, scenario.missed_step_probability)
+        yaw = StepperSpec(scenario.yaw_steps_per_rev, period, scenario.yaw_backlash_steps, scenario.missed_step_probability)
         r1, r2, r3 = stepper_rng.spawn(3)
         self.roll = SimStepper("roll", rp, self.clock, r1, self._coils_changed)
         self.pitch = SimStepper("pitch", rp, self.clock, r2, self._coils_changed)
@@ -80,8 +82,16 @@ class SimWorld:
         if n < 1:
             raise ValueError(f"acquire needs at least one sample, got {n}")
         dt = 1.0 / sample_rate_hz
-        t0 = self.clock.monotonic_s()
-        t = t0 + dt * np.arange(1, n + 1)
+        t = self.clock.monotonic_s() + dt * np.arange(1, n + 1)
+        block = self.readings(t, dt)
+        self.clock.sleep_s(n * dt)
+        return block
+
+    def readings(self, t: np.ndarray, dt: float) -> ImuBlock:
+        """S-frame gyro and accelerometer readings at times t (ascending, not before the last reading),
+        white noise for a sample period dt; does not move the clock (register emulations use it)."""
+        t = np.asarray(t, dtype=float)
+        n = t.shape[0]
         c = self.sensor_to_ned()
         gravity_ned = np.array([0.0, 0.0, 1.0])
         if self.scenario.vehicle.enabled:
@@ -100,7 +110,6 @@ class SimWorld:
         temp_meas = temp + self._temp_rng.standard_normal(n) * p.temperature_sensor_noise_c
         if p.gyro.lsb_per_dps is not None:
             temp_meas = np.round(temp_meas * MPU9250_TEMP_LSB_PER_C) / MPU9250_TEMP_LSB_PER_C
-        self.clock.sleep_s(n * dt)
         return ImuBlock(t_s=t, gyro_dps=gyro, accel_mps2=accel, temp_c=temp_meas)
 
     def _gyro_reading(self, t, dt, w_s, g_s, temp) -> np.ndarray:

@@ -40,7 +40,7 @@ def test_shipped_paper_config_loads():
         (lambda d: d.update(pipeline={"fusion_weights": [1, 2]}), "pipeline.fusion_weights: must be a number or a list of 4"),
         (lambda d: d["simulation"].update(base_tilt_deg=[1, "x"]), "simulation.base_tilt_deg: element 1 must be a finite number"),
         (lambda d: d["simulation"]["temperature"].update(ambient=3), r"unknown key\(s\) simulation.temperature.ambient"),
-        (lambda d: d.update(hardware="arduino"), "hardware: must be one of sim, pi"),
+        (lambda d: d.update(hardware="arduino"), "hardware: must be one of sim, emulated, pi"),
     ],
 )
 def test_bad_config_names_the_key(tmp_path, mutate, message):
@@ -83,3 +83,29 @@ def test_ordered_schedule_needs_its_noise_figures(tmp_path):
         d["procedure"].pop("schedule_noise")
     with pytest.raises(ConfigError, match="missing key procedure.schedule_noise"):
         load_config(_write(tmp_path, mutate))
+
+
+def test_shipped_pi_and_emulated_configs_load():
+    from companion.config import load_config
+    from companion.shipped import shipped_config_dir
+
+    pi = load_config(shipped_config_dir() / "pi.yaml")
+    assert pi.hardware == "pi" and pi.simulation is None and pi.rig.yaw.steps_per_rev == 2048
+    em = load_config(shipped_config_dir() / "emulated.yaml")
+    assert em.hardware == "emulated" and em.simulation is not None and em.rig is not None
+
+
+def test_pi_hardware_needs_its_section(tmp_path):
+    import pytest
+    import yaml
+
+    from companion.config import load_config
+    from companion.exceptions import ConfigError
+    from companion.shipped import shipped_config_dir
+
+    d = yaml.safe_load((shipped_config_dir() / "pi.yaml").read_text())
+    del d["pi"]
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(d))
+    with pytest.raises(ConfigError, match="pi"):
+        load_config(p)

@@ -10,7 +10,10 @@ from typing import Callable
 
 import numpy as np
 
+from companion.exceptions import SensorError
+from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.dwell import Dwell
+from companion.procedure.closure import LapClosure, lap_closure
 from companion.procedure.ports import Imu
 from companion.procedure.schedule import Schedule
 from companion.procedure.turntable import Turntable
@@ -22,9 +25,13 @@ class DwellCollector:
 
     def __init__(self):
         self.dwells: list[Dwell] = []
+        self.missing: list[MissingPosition] = []
 
     def write_dwell(self, lap, position, yaw_deg, t_s, gyro_dps, accel_mps2, temp_c) -> None:
         self.dwells.append(Dwell(lap, position, float(yaw_deg), np.asarray(t_s), np.asarray(gyro_dps), np.asarray(accel_mps2), np.asarray(temp_c)))
+
+    def write_missing(self, lap, position, yaw_deg, reason) -> None:
+        self.missing.append(MissingPosition(lap, position, float(yaw_deg), reason))
 
 
 class TeeWriter:
@@ -36,6 +43,20 @@ class TeeWriter:
     def write_dwell(self, *args) -> None:
         for s in self.sinks:
             s.write_dwell(*args)
+
+    def write_missing(self, *args) -> None:
+        for s in self.sinks:
+            s.write_missing(*args)
+
+
+@dataclass(frozen=True)
+class MissingPosition:
+    """A scheduled position without samples and the reason (e.g. the sensor error that failed it)."""
+
+    lap: int
+    position: int
+    yaw_deg: float
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -61,19 +82,46 @@ def record_laps(
     on_position: Callable[[Progress], None] | None = None,
     first_lap: int = 0,
     stop_after_lap: Callable[[int], bool] | None = None,
+    max_failed_in_a_row: int = 3,
+    on_closure: Callable[[LapClosure], None] | None = None,
+    accel_model: AccelTemperatureModel | None = None,
 ) -> int:
     """Record up to `laps` laps of `schedule`; stop_after_lap(laps_done) returning True ends the run early.
-    Returns the number of positions written."""
+    Returns the number of positions written.
+
+    A SensorError while dwelling fails that position only: it is written as missing with the error as
+    its reason and the run goes on. max_failed_in_a_row failures in a row (a sensor that is gone, not a
+    glitch) end the run with a SensorError; everything recorded so far stays on disk.
+
+    When the schedule closes its lap (last yaw 360 deg, the paper's position 16) and on_closure and
+    accel_model are given, each lap's closure check (closure.py) is reported through on_closure."""
     n_samples = int(round(schedule.dwell_s * imu.sample_rate_hz))
     written = 0
+    failed_in_a_row = 0
     level = (turntable.roll_index, turntable.pitch_index)
+    closes = schedule.yaw_deg[-1] == 360.0 and schedule.yaw_deg[0] == 0.0 and on_closure is not None and accel_model is not None
     for lap in range(first_lap, first_lap + laps):
         _set_tilt(turntable, level, schedule.tilt_steps_for_lap(lap))
+        first_block = None
         for position, yaw in enumerate(schedule.yaw_deg):
             turntable.move_yaw_to(yaw)
-            block = imu.acquire(n_samples)
+            try:
+                block = imu.acquire(n_samples)
+            except SensorError as exc:
+                writer.write_missing(lap, position, yaw, str(exc))
+                failed_in_a_row += 1
+                if failed_in_a_row >= max_failed_in_a_row:
+                    turntable.release_all()
+                    raise SensorError(f"{failed_in_a_row} positions in a row failed, last at lap {lap} position {position}: {exc}") from exc
+                continue
+            failed_in_a_row = 0
             writer.write_dwell(lap, position, yaw, block.t_s - t_origin_s, block.gyro_dps, block.accel_mps2, block.temp_c)
             written += 1
+            if closes and position == 0:
+                first_block = block
+            if closes and position == schedule.positions_per_lap - 1 and first_block is not None:
+                on_closure(lap_closure(lap, turntable.yaw_index, turntable.yaw.steps_per_rev, first_block.accel_mps2, first_block.temp_c,
+                                       block.accel_mps2, block.temp_c, accel_model))
             if on_position is not None:
                 on_position(Progress(lap - first_lap, position, laps, schedule.positions_per_lap))
         turntable.move_yaw_to(0.0)

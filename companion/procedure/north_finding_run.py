@@ -10,6 +10,7 @@ from typing import Callable
 
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.procedure.acquisition import Progress, TeeWriter, record_laps
+from companion.procedure.closure import LapClosure
 from companion.procedure.leveling import LevelingResult, level_turntable
 from companion.procedure.ports import Clock, Imu
 from companion.procedure.schedule import Schedule
@@ -25,6 +26,7 @@ class AcquisitionRun:
     positions_written: int
     started_s: float
     ended_s: float
+    closures: tuple[LapClosure, ...] = ()
 
 
 def run_acquisition(
@@ -61,5 +63,7 @@ def run_acquisition(
     t_origin = clock.monotonic_s()
     with RecordingWriter(out_dir, meta, compress=compress) as writer:
         sink = writer if collector is None else TeeWriter(writer, collector)
-        written = record_laps(turntable, imu, schedule, laps, sink, t_origin, on_position, stop_after_lap=stop_after_lap)
-    return AcquisitionRun(Path(out_dir), leveling, written, started, clock.monotonic_s())
+        closures: list[LapClosure] = []
+        written = record_laps(turntable, imu, schedule, laps, sink, t_origin, on_position, stop_after_lap=stop_after_lap,
+                              on_closure=closures.append, accel_model=accel_model)
+    return AcquisitionRun(Path(out_dir), leveling, written, started, clock.monotonic_s(), tuple(closures))

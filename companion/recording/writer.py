@@ -4,6 +4,7 @@ A crash or power cut loses at most the position being written; the reader drops 
 """
 
 import gzip
+import json
 import os
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import yaml
 
 from companion.atomic_file import fsync_directory, write_text_atomic
 from companion.exceptions import RecordingFormatError
-from companion.recording.schema import COLUMNS, META_FILE, SAMPLES_FILE, SAMPLES_FILE_GZ, RecordingMeta
+from companion.recording.schema import COLUMNS, META_FILE, MISSING_FILE, SAMPLES_FILE, SAMPLES_FILE_GZ, RecordingMeta
 
 _ROW_FORMAT = "%.6f,%d,%d,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n"
 
@@ -58,6 +59,15 @@ class RecordingWriter:
         self._keys.add((lap, position))
         self._last_t = float(t[-1])
         self.rows_written += n
+
+    def write_missing(self, lap: int, position: int, yaw_deg: float, reason: str) -> None:
+        """Record durably that a scheduled position has no samples, and why (one JSON line in
+        missing-positions.jsonl; readers of format v1 that do not know the file lose nothing)."""
+        line = json.dumps({"lap": int(lap), "position": int(position), "yaw_deg": float(yaw_deg), "reason": str(reason)}) + "\n"
+        with open(self.directory / MISSING_FILE, "a", encoding="utf-8") as f:
+            f.write(line)
+            f.flush()
+            os.fsync(f.fileno())
 
     def close(self) -> None:
         if self._raw.closed:

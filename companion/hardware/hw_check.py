@@ -1,0 +1,72 @@
+"""Bring-up check of the rig: probe each device, print its ids and a few samples, wiggle each stepper a few
+steps and back. Every part is checked even when an earlier one failed, so one run lists all that is
+missing. The bus openers are passed in (the Pi's, or the emulations')."""
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from companion.exceptions import NorthFinderError
+from companion.hardware.adxl355 import Adxl355, I2cTransport, SpiTransport
+from companion.hardware.gpio_stepper import GpioStepper
+from companion.hardware.mpu9250 import Mpu9250
+from companion.hardware.settings import RigSettings
+from companion.procedure.ports import Clock
+
+WIGGLE_STEPS = 8
+SAMPLES = 5
+
+
+@dataclass(frozen=True)
+class CheckLine:
+    part: str
+    ok: bool
+    detail: str
+
+
+def _attempt(part: str, action: Callable[[], str]) -> CheckLine:
+    try:
+        return CheckLine(part, True, action())
+    except (NorthFinderError, OSError, ImportError, ValueError) as exc:
+        return CheckLine(part, False, f"{type(exc).__name__}: {exc}")
+
+
+def hw_check(settings: RigSettings, clock: Clock, open_i2c: Callable[[], object], open_accel_bus: Callable[[], object],
+             open_lines: Callable[[object], object]) -> list[CheckLine]:
+    lines: list[CheckLine] = []
+
+    def gyro() -> str:
+        dev = Mpu9250(open_i2c(), settings.gyro, clock)
+        who = dev.open()
+        reads = [dev.read() for _ in range(SAMPLES)]
+        rates = np.array([r.rate_dps for r in reads])
+        return (f"{dev.where}: WHO_AM_I 0x{who:02X}; {SAMPLES} samples, mean rate {np.round(rates.mean(axis=0), 3).tolist()} deg/s (chip axes), "
+                f"temperature {reads[-1].temp_c:.1f} degC; output rate {settings.gyro.output_rate_hz:g} Hz")
+
+    def accel() -> str:
+        a = settings.accel
+        bus = open_accel_bus()
+        dev = Adxl355(SpiTransport(bus) if a.transport == "spi" else I2cTransport(bus, a.i2c_address), a, clock)
+        ids = dev.open()
+        reads = []
+        for _ in range(SAMPLES):
+            dev.wait_data_ready()
+            reads.append(dev.read())
+        g = np.array([r.accel_g for r in reads]).mean(axis=0)
+        return (f"{dev.where}: ids {' '.join(f'0x{i:02X}' for i in ids)}; {SAMPLES} samples, mean {np.round(g, 4).tolist()} g "
+                f"(|a| = {np.linalg.norm(g):.4f} g), temperature {reads[-1].temp_c:.1f} degC")
+
+    lines.append(_attempt("gyro", gyro))
+    lines.append(_attempt("accelerometer", accel))
+    for wiring in (settings.roll, settings.pitch, settings.yaw):
+        def wiggle(w=wiring) -> str:
+            motor = GpioStepper(open_lines(w), w, clock)
+            try:
+                motor.move(WIGGLE_STEPS)
+                motor.move(-WIGGLE_STEPS)
+            finally:
+                motor.close()
+            return f"{w.chip} lines {list(w.lines)}: {WIGGLE_STEPS} steps forward and back, coils released (watch it move)"
+        lines.append(_attempt(f"stepper {wiring.name}", wiggle))
+    return lines

@@ -1,0 +1,63 @@
+"""The rig the config asks for, behind the ports: `sim` (the simulator), `emulated` (the real drivers on
+register-level emulations over the simulator) or `pi` (the real drivers on the Pi's buses).
+
+Everything above (procedure, calibration, hw-check, the service) takes a ConfiguredRig and does not
+know which one it has.
+"""
+
+from dataclasses import dataclass, replace
+from typing import Callable
+
+from companion.config import ServiceConfig
+from companion.procedure.ports import Clock, Imu
+from companion.procedure.turntable import Turntable
+
+
+@dataclass
+class ConfiguredRig:
+    kind: str
+    clock: Clock
+    imu: Imu
+    turntable: Turntable
+    sensors: dict
+    truth_heading_deg: Callable[[], float] | None
+    world: object | None = None
+    hardware: object | None = None
+    emulation: object | None = None
+
+    def close(self) -> None:
+        if self.hardware is not None:
+            self.hardware.close()
+
+
+def open_configured_rig(config: ServiceConfig, profile: str | None = None) -> ConfiguredRig:
+    """Open the rig; `profile` overrides simulation.profile (sim and emulated only)."""
+    pr = config.procedure
+    scenario = config.simulation
+    if scenario is not None and profile:
+        from sim.noise_profile import load_noise_profile
+
+        load_noise_profile(profile)
+        scenario = replace(scenario, profile=profile)
+    if config.hardware == "sim":
+        from sim.rig import build_sim_rig, sim_sensors
+
+        rig = build_sim_rig(scenario, pr.release_coils_when_dwelling, pr.settle_s)
+        return ConfiguredRig("sim", rig.clock, rig.imu, rig.turntable, sim_sensors(scenario, rig.world.profile),
+                             rig.world.sensor_heading_deg, world=rig.world)
+    if config.hardware == "emulated":
+        from sim.emulated_rig import build_emulated_rig
+        from sim.rig import sim_sensors
+
+        em = build_emulated_rig(scenario, config.rig)
+        clock = em.world.clock
+        sensors = {**config.rig.sensors_metadata(), **sim_sensors(scenario, em.world.profile), "emulated_registers": True}
+        return ConfiguredRig("emulated", clock, em.rig.imu, em.rig.turntable(clock, pr.release_coils_when_dwelling, pr.settle_s), sensors,
+                             em.world.sensor_heading_deg, world=em.world, hardware=em.rig, emulation=em)
+    from companion.hardware.clock import MonotonicClock
+    from companion.hardware.rig import open_pi_buses, open_rig
+
+    clock = MonotonicClock()
+    hw = open_rig(config.rig, open_pi_buses(config.rig), clock)
+    return ConfiguredRig("pi", clock, hw.imu, hw.turntable(clock, pr.release_coils_when_dwelling, pr.settle_s), config.rig.sensors_metadata(),
+                         None, hardware=hw)

@@ -1,0 +1,42 @@
+# The real device drivers on emulated registers over the simulator: what `hardware: pi` runs, in virtual time.
+# Relative paths are taken from the current directory.
+site:
+  latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
+procedure:
+  method: kalman               # ours; `paper` selects the reference paper's pipeline (with schedule: paper)
+  schedule: ordered            # 0, 180, 90, 270, 45, 225, 135, 315 deg; dwell from the Allan corner (docs/estimator.md)
+  schedule_noise:              # the gyro's Allan figures, as `north-finder allan` reads them
+    white_noise_dps_rthz: 0.0025
+    bias_instability_dps: 2.78e-4
+  laps: 60                     # at most
+  target_sigma_deg: 1.0        # stop rule: stop once the reported 1-sigma is below this
+  time_limit_s: 14400          # ... or after 4 h
+  settle_s: 1.0
+  release_coils_when_dwelling: true
+pipeline: {}                   # the paper pipeline's constants (see docs/architecture.md to override)
+accel_calibration: null        # null: the shipped Table 1 model (config/accel-table1.yaml)
+recordings_dir: north-finder-runs
+hardware: emulated             # the real drivers (companion/hardware) on register-level emulations of the devices
+simulation:
+  profile: tactical-mems
+  true_heading_deg: 101.25     # lap start 11.25 deg off a cardinal direction, as in the paper
+  seed: 1
+  sample_rate_hz: 100.0
+  base_tilt_deg: [2.0, -1.5]   # the base is not level: leveling has work to do
+  sensor_mount_tilt_deg: [0.1, -0.05]
+  yaw_backlash_steps: 3
+  temperature:
+    ambient_c: 22.0
+    warmup_rise_c: 1.5
+    warmup_tau_s: 900.0
+    drift_c_per_h: 0.2
+    coil_heating_c: 2.0
+pi:                            # the rig of Appendix A (docs/hardware.md has the wiring)
+  sample_rate_hz: 100.0
+  gyro_g_sensitivity_dps_per_g: 0.000577   # tactical-mems' figure, as the simulated unit is drawn
+  gyro: {i2c_bus: 1, address: 0x68, dlpf_cfg: 3, sample_rate_divider: 9, axes: [x, -y, -z]}
+  accel: {transport: spi, spi_bus: 0, spi_device: 0, spi_speed_hz: 5000000, odr_lpf: 5, hpf_corner: 0, axes: [x, -y, -z]}
+  steppers:
+    roll: {chip: /dev/gpiochip0, lines: [17, 18, 27, 22], mode: full, steps_per_rev: 512}
+    pitch: {chip: /dev/gpiochip0, lines: [23, 24, 25, 12], mode: full, steps_per_rev: 512}
+    yaw: {chip: /dev/gpiochip0, lines: [5, 6, 13, 19], mode: full, steps_per_rev: 2048}

@@ -1,0 +1,28 @@
+# The rig of Appendix A on a Raspberry Pi Zero 2 W (docs/hardware.md: wiring, buses, first calibration).
+# Relative paths are taken from the current directory.
+site:
+  latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
+procedure:
+  method: kalman               # ours; `paper` selects the reference paper's pipeline (with schedule: paper)
+  schedule: ordered            # 0, 180, 90, 270, 45, 225, 135, 315 deg; dwell from the Allan corner (docs/estimator.md)
+  schedule_noise:              # MPU-9250 data-sheet figures; replace with this unit's, from `north-finder allan`
+    white_noise_dps_rthz: 0.01
+    bias_instability_dps: 2.22e-3
+  laps: 60                     # at most
+  target_sigma_deg: 1.0        # stop rule: stop once the reported 1-sigma is below this
+  time_limit_s: 14400          # ... or after 4 h
+  settle_s: 1.0
+  release_coils_when_dwelling: true
+pipeline: {}                   # the paper pipeline's constants (see docs/architecture.md to override)
+accel_calibration: /var/lib/north-finder/accel-calibration.yaml   # written by `north-finder calibrate`
+recordings_dir: /var/lib/north-finder/runs
+hardware: pi
+pi:                            # the rig of Appendix A (docs/hardware.md has the wiring)
+  sample_rate_hz: 100.0
+  gyro_g_sensitivity_dps_per_g: 0.1   # MPU-9250 data sheet, linear acceleration sensitivity (typ.)
+  gyro: {i2c_bus: 1, address: 0x68, dlpf_cfg: 3, sample_rate_divider: 9, axes: [x, -y, -z]}
+  accel: {transport: spi, spi_bus: 0, spi_device: 0, spi_speed_hz: 5000000, odr_lpf: 5, hpf_corner: 0, axes: [x, -y, -z]}
+  steppers:
+    roll: {chip: /dev/gpiochip0, lines: [17, 18, 27, 22], mode: full, steps_per_rev: 512}
+    pitch: {chip: /dev/gpiochip0, lines: [23, 24, 25, 12], mode: full, steps_per_rev: 512}
+    yaw: {chip: /dev/gpiochip0, lines: [5, 6, 13, 19], mode: full, steps_per_rev: 2048}

@@ -1,0 +1,61 @@
+"""calibrate, hw-check and run through the real drivers on emulated devices (hardware: emulated)."""
+
+import json
+
+import yaml
+
+from companion.calibration_file import load_accel_calibration
+from companion.cli import main
+from companion.shipped import shipped_config_dir
+
+
+def emulated_config(tmp_path, **procedure):
+    d = yaml.safe_load((shipped_config_dir() / "emulated.yaml").read_text())
+    d["simulation"]["sample_rate_hz"] = 20.0
+    d["pi"]["sample_rate_hz"] = 20.0
+    d["procedure"] = {"method": "kalman", "schedule": "paper", "dwell_s": 3.0, "laps": 1, "settle_s": 0.5, **procedure}
+    d["recordings_dir"] = str(tmp_path / "runs")
+    path = tmp_path / "emulated.yaml"
+    path.write_text(yaml.safe_dump(d))
+    return path
+
+
+def test_hw_check_on_emulated_devices_passes(tmp_path, capsys):
+    assert main(["hw-check", "--config", str(emulated_config(tmp_path))]) == 0
+    out = capsys.readouterr().out
+    assert "WHO_AM_I 0x71" in out and "ids 0xAD 0x1D 0xED" in out and "all parts answered" in out
+
+
+def test_hw_check_refuses_the_pure_simulator(capsys):
+    assert main(["hw-check"]) == 2
+    assert "hardware: sim" in capsys.readouterr().err
+
+
+def test_calibrate_writes_a_calibration_the_pipeline_reads_and_keeps_a_history(tmp_path, capsys):
+    cfg = emulated_config(tmp_path)
+    out = tmp_path / "cal" / "accel.yaml"
+    assert main(["calibrate", "--config", str(cfg), "--out", str(out), "--step", "80", "--samples", "10", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["points"] == 49 and not d["slope_measured"]
+    model = load_accel_calibration(out)
+    truth = load_accel_calibration()
+    t = d["temp_c"]
+    for got, want in zip(model.offset_g(t), truth.offset_g(t)):
+        assert abs(got - want) < 5e-4
+    assert main(["calibrate", "--config", str(cfg), "--out", str(out), "--step", "80", "--samples", "10", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["calibrations_total"] == 2
+
+
+def test_calibrate_keeps_a_corrupt_history_and_names_it(tmp_path, capsys):
+    out = tmp_path / "accel.yaml"
+    hist = tmp_path / "accel.history.yaml"
+    hist.write_text("format: north-finder-accel-calibration-history\nversion: 1\ncalibrations: [{temp_c: hot}]\n")
+    assert main(["calibrate", "--config", str(emulated_config(tmp_path)), "--out", str(out), "--step", "80"]) == 2
+    assert "accel.history.yaml" in capsys.readouterr().err
+    assert "hot" in hist.read_text() and not out.exists()
+
+
+def test_run_through_the_drivers(tmp_path, capsys):
+    assert main(["run", "--config", str(emulated_config(tmp_path)), "--json", "--out", str(tmp_path / "r")]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["hardware"] == "emulated" and d["laps"] == 1 and "sigma_deg" in d
