@@ -37,8 +37,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--config", help="service config YAML (default: the shipped config/sim.yaml)")
     run.add_argument("--laps", type=int, help="override procedure.laps")
     run.add_argument("--profile", help="override simulation.profile (noise profile name or YAML path)")
-    run.add_argument("--out", help="recording directory to create (default: a new run-* under recordings_dir)")
+    run.add_argument("--out", help="directory for this service's run-* recordings (default: the config's recordings_dir)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    run.add_argument("--once", action="store_true", help="end after the first alignment also on a real link")
     run.set_defaults(func=_cmd_run)
 
     sim = sub.add_parser("simulate", help="write a simulated recording (format v1) with known truth")
@@ -88,6 +89,12 @@ def _parser() -> argparse.ArgumentParser:
     cal.add_argument("--samples", type=int, default=30, help="samples averaged per point (default 30)")
     cal.add_argument("--json", action="store_true", help="print the result as one JSON object")
     cal.set_defaults(func=_cmd_calibrate)
+
+    sa = sub.add_parser("setup-autopilot", help="read the autopilot parameters heading injection needs; --apply sets them")
+    sa.add_argument("--config", help="service config YAML (its service.link and service.autopilot)")
+    sa.add_argument("--apply", action="store_true", help="set the parameters that are wrong (default: only read)")
+    sa.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the autopilot (default 10)")
+    sa.set_defaults(func=_cmd_setup_autopilot)
 
     hw = sub.add_parser("hw-check", help="probe the gyro, accelerometer and steppers; exit non-zero if any failed")
     hw.add_argument("--config", help="service config YAML with hardware: pi (or emulated)")
@@ -145,6 +152,56 @@ def _cmd_calibrate(args) -> int:
               f"radii {np.round(fit.radii_g, 5).tolist()}, rms residual {fit.rms_residual:.2e}")
         print(f"wrote {out} ({source})")
     return 0
+
+
+def _cmd_setup_autopilot(args) -> int:
+    from companion.config import load_config
+    from companion.service.autopilot_setup import setup_autopilot
+    from companion.service.runner import open_link
+    from companion.service.vehicle_state import VehicleState
+
+    config = load_config(args.config)
+    if config.simulation is not None and config.service.link == "sim":
+        from sim.clock import VirtualClock
+
+        clock = VirtualClock()
+    else:
+        from companion.hardware.clock import MonotonicClock
+
+        clock = MonotonicClock()
+    link, autopilot, gcs, pollers = open_link(config, clock, with_ground_station=False)
+    vehicle = VehicleState(config.service.stillness, config.service.heartbeat_timeout_s)
+
+    def poll():
+        now = clock.monotonic_s()
+        for p in pollers:
+            p(now)
+        for msg in link.receive():
+            vehicle.update(msg, now)
+            if msg.get_type() == "HEARTBEAT" and vehicle.sysid is not None and link.source_system != vehicle.sysid:
+                link.set_source_system(vehicle.sysid)
+
+    try:
+        checks = setup_autopilot(link, vehicle, poll, clock, config.service.autopilot, args.apply, args.timeout)
+    except TimeoutError as exc:
+        raise NorthFinderError(str(exc)) from None
+    finally:
+        link.close()
+        if autopilot is not None:
+            autopilot.close()
+    reboot = False
+    for c in checks:
+        wanted = f"<= {c.wanted.value:g}" if c.wanted.at_most else f"{c.wanted.value:g}"
+        now = "missing" if c.current is None else f"{c.current:g}"
+        done = f" (set to {c.set_to:g})" if c.set_to is not None else ""
+        print(f"{'ok   ' if c.ok else 'WRONG'} {c.name:<16} {now:>8}  wanted {wanted}{done}")
+        reboot = reboot or (c.set_to is not None and c.wanted.needs_reboot)
+    if reboot:
+        print("reboot the autopilot for VISO_TYPE to take effect")
+    bad = [c.name for c in checks if not c.ok]
+    if bad and not args.apply:
+        print("run again with --apply to set them")
+    return 0 if not bad else 3
 
 
 def _cmd_hw_check(args) -> int:
@@ -230,73 +287,63 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_run(args) -> int:
-
+    """The service: align when triggered (ground station or automatic), inject, confirm. With
+    `service.link: sim` it ends after the first alignment; with a real link it serves until stopped."""
     from companion.config import load_config
+    from companion.service.runner import build_service
 
     config = load_config(args.config)
-    from companion.rig_factory import open_configured_rig
-
     if args.profile and config.simulation is None:
         raise NorthFinderError(f"--profile applies to a simulated rig; {config.source} has hardware: {config.hardware}")
-    rig = open_configured_rig(config, args.profile)
-    try:
-        return _run_on_rig(args, config, rig)
-    finally:
-        rig.close()
+    if args.laps is not None:
+        _check_positive(args.laps, "--laps")
+    if args.out:
+        from dataclasses import replace
 
+        config = replace(config, recordings_dir=Path(args.out))
+    events = [] if args.json else None
 
-def _run_on_rig(args, config, rig) -> int:
-    laps = args.laps if args.laps is not None else config.procedure.laps
-    _check_positive(laps, "--laps")
-    out = Path(args.out) if args.out else _new_run_dir(config.recordings_dir)
-    accel_model = load_accel_calibration(config.accel_calibration)
-    from companion.procedure.acquisition import DwellCollector
-    from companion.procedure.north_finding_run import run_acquisition
-    from companion.procedure.stop_rule import StopRule
+    def show(text: str) -> None:
+        if events is None:
+            print(text, flush=True)
+        else:
+            events.append(text)
 
-    def progress(p):
-        if not args.json and p.position == config.procedure.schedule.positions_per_lap - 1 and config.procedure.target_sigma_deg is None:
-            print(f"lap {p.lap + 1}/{p.laps_total} done ({100 * p.fraction:.0f} %, virtual time {rig.clock.monotonic_s() / 3600:.2f} h)", flush=True)
-
-    pr = config.procedure
-    collector = DwellCollector()
-    sensors = rig.sensors
-
-    def decided(d):
-        if not args.json and d.sigma_deg is not None:
-            print(f"  after lap {d.laps_done}: heading {d.heading_deg:.2f} +- {d.sigma_deg:.2f} deg ({pr.method})", flush=True)
-
-    stop = StopRule(pr.method, config.latitude_deg, accel_model, collector, rig.clock, laps, pr.target_sigma_deg, pr.time_limit_s, decided,
-                    sensors=sensors)
+    bundle = build_service(config, args.profile, args.laps, on_event=show)
+    service = bundle.service
     t0 = time.perf_counter()
-    run = run_acquisition(
-        rig.turntable, rig.imu, rig.clock, accel_model, pr.schedule, laps, out,
-        latitude_deg=config.latitude_deg,
-        sensors=sensors,
-        notes=f"north-finder run, hardware: {rig.kind} ({config.source})",
-        truth_heading_deg=rig.truth_heading_deg,
-        on_position=progress,
-        stop_after_lap=stop,
-        collector=collector,
-    )
+    once = args.once or config.service.exit_after_alignment
+    limit_s = (config.procedure.time_limit_s or 86400.0) + 3600.0 if once else None
+    try:
+        service.serve(until=(lambda s: bool(s.outcomes) and s._pending_confirm is None) if once else None, max_s=limit_s)
+    finally:
+        bundle.close()
     wall = time.perf_counter() - t0
-    rec = read_recording(run.directory)
-    result = estimate_heading(pr.method, rec.dwells(), config.latitude_deg, accel_model, config.pipeline, sensors=rec.meta.sensors)
-    if not args.json:
-        print(f"leveled in {run.leveling.iterations} iteration(s) to roll {run.leveling.roll_deg:+.2f}, pitch {run.leveling.pitch_deg:+.2f} deg; "
-              f"{(run.ended_s - run.started_s) / 3600:.2f} h of virtual time in {wall:.1f} s; recording {run.directory}")
-    ended_by = stop.last.reason if stop.last is not None else ""
-    for c in run.closures:
-        if not c.ok:
-            print(f"north-finder: warning: lap {c.lap} did not close: tilt changed {c.tilt_change_deg:.2f} deg between positions 0 and 16 "
-                  f"({c.yaw_steps_in_lap} yaw steps): a stage slipped; that lap is suspect", file=sys.stderr)
-    for m in collector.missing:
-        print(f"north-finder: warning: lap {m.lap} position {m.position} missing: {m.reason}", file=sys.stderr)
-    if not args.json:
-        print(f"stopped: {ended_by}")
-    _print_result(result, rec.meta.truth_heading_deg, args.json,
-                  {"recording": str(run.directory), "hardware": rig.kind, "stop_reason": ended_by,
-                   **({"profile": rig.sensors.get("profile")} if rig.world is not None else {})})
+    if not service.outcomes:
+        raise NorthFinderError(f"no alignment within {limit_s:g} s of service time: the vehicle was never disarmed and still, and no start command came")
+    outcome = service.outcomes[-1]
+    virtual_h = (service.clock.monotonic_s() - service.started_s) / 3600.0
+    if not outcome.ok:
+        if args.json:
+            print(json.dumps({"ok": False, "reason": outcome.reason, "recording": str(outcome.recording), "events": events}))
+        else:
+            print(f"alignment failed: {outcome.reason}")
+        return 2
+    extra = {"recording": str(outcome.recording), "hardware": bundle.rig.kind, "stop_reason": outcome.reason,
+             "vehicle_heading_deg": outcome.heading_deg, "vehicle_sigma_deg": outcome.sigma_deg,
+             "mount_yaw_offset_deg": service.params.mount_yaw_deg, "autopilot_accepted": outcome.accepted,
+             "autopilot_detail": outcome.acceptance_detail, "service_time_h": virtual_h}
+    if bundle.rig.world is not None:
+        extra["profile"] = bundle.rig.sensors.get("profile")
+    if args.json:
+        extra["events"] = events
+        _print_result(outcome.result, outcome.truth_heading_deg if service.params.mount_yaw_deg == 0 else None, True, extra)
+        return 0
+    print(f"{virtual_h:.2f} h of service time in {wall:.1f} s; recording {outcome.recording}; stopped: {outcome.reason}")
+    print(format_result(outcome.result, outcome.truth_heading_deg if service.params.mount_yaw_deg == 0 else None))
+    print(f"vehicle heading {outcome.heading_deg:.2f} +- {outcome.sigma_deg:.2f} deg (mount offset {service.params.mount_yaw_deg:g} deg)")
+    verdict = {True: "accepted", False: "NOT accepted", None: "unknown"}[outcome.accepted]
+    print(f"autopilot: {verdict} - {outcome.acceptance_detail}")
     return 0
 
 

@@ -33,8 +33,10 @@ class ProcedureConfig:
 
 @dataclass(frozen=True)
 class ServiceConfig:
+    """latitude_deg None (`site.latitude_deg: null`, hardware pi only) means: from the autopilot's origin."""
+
     source: Path
-    latitude_deg: float
+    latitude_deg: float | None
     procedure: ProcedureConfig
     pipeline: PaperPipelineParams
     accel_calibration: Path | None
@@ -42,6 +44,8 @@ class ServiceConfig:
     hardware: str
     simulation: object | None
     rig: object | None = None
+    service: object | None = None
+    simulated_autopilot: object | None = None
 
 
 def default_config_path() -> Path:
@@ -52,7 +56,11 @@ def load_config(path=None) -> ServiceConfig:
     path = Path(path) if path is not None else default_config_path()
     root = Fields(load_yaml_mapping(path), str(path))
     site = root.section("site")
-    latitude = site.number("latitude_deg", min_value=-89.0, max_value=89.0)
+    hardware_name = root.raw("hardware", None)
+    if site.raw("latitude_deg") is None and hardware_name == "pi":
+        latitude = None
+    else:
+        latitude = site.number("latitude_deg", min_value=-89.0, max_value=89.0)
     site.reject_unknown()
     pr = root.section("procedure")
     schedule_name = pr.text("schedule", choices=SCHEDULES)
@@ -95,6 +103,18 @@ def load_config(path=None) -> ServiceConfig:
         rig = rig_settings_from_fields(root.section("pi"))
     else:
         root.raw("pi", None)
+    from companion.service.settings import service_settings_from_fields
+
+    service = service_settings_from_fields(root.section("service"))
+    if simulation is not None and service.link != "sim" and not simulation.real_time:
+        raise root.error("simulation", f"service.link {service.link!r} is a real autopilot, which keeps wall time: set simulation.real_time: true")
+    simulated_autopilot = None
+    if service.link == "sim":
+        from sim.autopilot import sim_autopilot_config_from_fields
+
+        simulated_autopilot = sim_autopilot_config_from_fields(root.section("simulated_autopilot", {}))
+    else:
+        root.raw("simulated_autopilot", None)
     config = ServiceConfig(
         source=path,
         latitude_deg=latitude,
@@ -105,6 +125,8 @@ def load_config(path=None) -> ServiceConfig:
         hardware=hardware,
         simulation=simulation,
         rig=rig,
+        service=service,
+        simulated_autopilot=simulated_autopilot,
     )
     root.reject_unknown()
     return config

@@ -39,3 +39,11 @@ class SensorIdentityError(SensorError):
 
 class SensorReadingError(SensorError):
     """A reading is out of range or stuck: the device answers, but not with a measurement."""
+
+
+class RunAborted(NorthFinderError):
+    """The run was stopped on purpose: cancelled, the vehicle armed or moved, the link lost too long."""
+
+
+class DwellDisturbed(NorthFinderError):
+    """The vehicle moved during a dwell: the position must be measured again."""

@@ -26,3 +26,20 @@ pi:                            # the rig of Appendix A (docs/hardware.md has the
     roll: {chip: /dev/gpiochip0, lines: [17, 18, 27, 22], mode: full, steps_per_rev: 512}
     pitch: {chip: /dev/gpiochip0, lines: [23, 24, 25, 12], mode: full, steps_per_rev: 512}
     yaw: {chip: /dev/gpiochip0, lines: [5, 6, 13, 19], mode: full, steps_per_rev: 2048}
+service:
+  link: /dev/serial0           # the autopilot's TELEM port on the Pi UART (or udpin:0.0.0.0:14550 from BlueOS/mavlink-router)
+  baud: 921600
+  component_id: 191
+  allowed_systems: [255]
+  signing_key: null
+  autopilot: ardupilot
+  mount_yaw_offset_deg: 0.0    # measure it: turntable home x axis from the vehicle x axis, clockwise
+  auto_align:
+    enabled: true
+    stationary_s: 60.0
+    fresh_heading_s: 3600.0
+    on_disturbance: abort
+  carry:
+    gyro_bias_sd_dps: 0.003
+    angle_random_walk_deg_rts: 0.005
+  params_file: /var/lib/north-finder/params.yaml

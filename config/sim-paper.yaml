@@ -28,3 +28,22 @@ simulation:
     warmup_tau_s: 900.0
     drift_c_per_h: 0.2
     coil_heating_c: 2.0
+service:                       # the companion service (docs/service.md)
+  link: sim                    # the in-process simulated autopilot on loopback UDP; or a pymavlink string (tcp:127.0.0.1:5760, udpin:0.0.0.0:14550, /dev/ttyAMA0)
+  component_id: 191            # MAV_COMP_ID_ONBOARD_COMPUTER; the system id is the autopilot's
+  allowed_systems: [255]       # ground stations allowed to command and set parameters
+  signing_key: null            # 64 hex digits: MAVLink 2 signing on, unsigned traffic refused
+  autopilot: ardupilot         # ardupilot (VISION_POSITION_ESTIMATE) or px4
+  mount_yaw_offset_deg: 0.0    # turntable home x axis from the vehicle x axis, clockwise
+  auto_align:
+    enabled: true              # start when disarmed and still for stationary_s and no fresh heading
+    stationary_s: 10.0
+    fresh_heading_s: 3600.0
+    on_disturbance: abort      # armed mid-run: abort or pause
+  carry:                       # sigma growth of the carried-forward heading (autopilot yaw-rate source)
+    gyro_bias_sd_dps: 0.003
+    angle_random_walk_deg_rts: 0.005
+  params_file: null            # where PARAM_SET values persist (null: not persisted)
+simulated_autopilot:
+  params: configured           # configured (VISO_TYPE=1, EK3_SRC1_YAW=6) or factory (setup-autopilot has work to do)
+  events: []                   # e.g. [{t_s: 600, action: arm}]

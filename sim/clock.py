@@ -14,3 +14,14 @@ class VirtualClock:
         if not duration_s >= 0.0:
             raise ValueError(f"cannot sleep a negative or NaN duration: {duration_s!r}")
         self._now_s += float(duration_s)
+
+
+class PacedClock(VirtualClock):
+    """A virtual clock that also sleeps wall time: the simulated rig in real time, for a real MAVLink link
+    (an ArduPilot SITL or a bench autopilot keeps wall time, and heartbeat timeouts must mean seconds)."""
+
+    def sleep_s(self, duration_s: float) -> None:
+        import time
+
+        super().sleep_s(duration_s)
+        time.sleep(duration_s)

@@ -15,6 +15,7 @@ class SimScenario:
     sensor_mount_tilt_deg: (roll, pitch) of the sensor on the yaw stage.
     Gimbal order base -> roll stage -> pitch stage -> yaw stage -> sensor: once leveled at yaw 0,
     the yaw axis stays vertical to within the leveling residual at every heading.
+    real_time: the clock also sleeps wall time (PacedClock), for use with a real MAVLink autopilot.
     """
 
     latitude_deg: float
@@ -33,6 +34,7 @@ class SimScenario:
     temperature: TemperatureProfile = field(default_factory=TemperatureProfile)
     vehicle: VehicleMotionSpec = field(default_factory=VehicleMotionSpec)
     gyro_reference_temp_c: float = 25.0
+    real_time: bool = False
 
 
 def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
@@ -77,6 +79,7 @@ def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
         missed_step_probability=f.number("missed_step_probability", 0.0, min_value=0.0, max_value=0.5),
         temperature=temperature,
         vehicle=vehicle,
+        real_time=f.boolean("real_time", False),
     )
     f.reject_unknown()
     return scenario

@@ -11,6 +11,8 @@ from scipy.signal import lfilter
 
 from sim.bias_instability import flat_floor_sum
 
+_SMALL_BLOCK = 64
+
 
 class SensorNoise:
     """Error processes of len(white) axes, starting at time start_s with zero drift."""
@@ -23,6 +25,7 @@ class SensorNoise:
         self._rw = np.zeros(self._white.shape[0])
         self._t_s = float(start_s)
         self._rng = rng
+        self._power_cache: dict = {}
 
     @property
     def n_axes(self) -> int:
@@ -42,13 +45,37 @@ class SensorNoise:
         self._rw = rw[-1].copy()
         out += rw
         for axis, spec in enumerate(self._axes):
-            for k, (tau_c, sigma) in enumerate(zip(spec.tau_c_s, spec.sigma)):
-                phi = np.exp(-dt_s / tau_c)
-                phi_gap = np.exp(-gap / tau_c)
-                drive = rng.standard_normal(n) * (sigma * np.sqrt(1.0 - phi * phi))
-                drive[0] = rng.standard_normal() * sigma * np.sqrt(1.0 - phi_gap * phi_gap)
-                x, _ = lfilter([1.0], [1.0, -phi], drive, zi=[phi_gap * self._gm[axis][k]])
-                self._gm[axis][k] = x[-1]
-                out[:, axis] += x
+            tau = np.asarray(spec.tau_c_s, dtype=float)
+            sigma = np.asarray(spec.sigma, dtype=float)
+            if tau.size == 0:
+                continue
+            phi = np.exp(-dt_s / tau)
+            phi_gap = np.exp(-gap / tau)
+            drive = rng.standard_normal((tau.size, n)) * (sigma * np.sqrt(1.0 - phi * phi))[:, None]
+            drive[:, 0] = rng.standard_normal(tau.size) * sigma * np.sqrt(1.0 - phi_gap * phi_gap)
+            x0 = phi_gap * self._gm[axis]
+            if n <= _SMALL_BLOCK:
+                powers, decay = self._powers(axis, n, dt_s, phi)
+                x = np.einsum("kij,kj->ki", powers, drive) + x0[:, None] * decay
+            else:
+                x = np.empty_like(drive)
+                for k in range(tau.size):
+                    x[k], _ = lfilter([1.0], [1.0, -phi[k]], drive[k], zi=[x0[k]])
+            self._gm[axis] = x[:, -1].copy()
+            out[:, axis] += x.sum(axis=0)
         self._t_s = t0_s + (n - 1) * dt_s
         return out
+
+    def _powers(self, axis: int, n: int, dt_s: float, phi: np.ndarray):
+        """x[i] = sum_j phi^(i-j) d[j] + phi^i x0 for a short block: the lower-triangular power matrix per
+        component and phi^i, cached per (axis, n, dt) since blocks of one size repeat."""
+        key = (axis, n, dt_s)
+        hit = self._power_cache.get(key)
+        if hit is None:
+            i = np.arange(n)
+            lag = i[:, None] - i[None, :]
+            powers = np.where((lag >= 0)[None, :, :], phi[:, None, None] ** np.maximum(lag, 0)[None, :, :], 0.0)
+            hit = (powers, phi[:, None] ** i[None, :])
+            if len(self._power_cache) < 32:
+                self._power_cache[key] = hit
+        return hit

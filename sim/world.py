@@ -12,7 +12,7 @@ from companion.calibration_file import load_accel_calibration
 from companion.northfinding.accel_correction import STANDARD_GRAVITY_MPS2
 from companion.northfinding.earth_rate import earth_rate_ned_dps
 from companion.procedure.ports import ImuBlock
-from sim.clock import VirtualClock
+from sim.clock import PacedClock, VirtualClock
 from sim.noise_profile import NoiseProfile, load_noise_profile
 from sim.rotations import heading_of_x_deg, rot_x, rot_y, rot_z
 from sim.scenario import SimScenario
@@ -31,7 +31,7 @@ class SimWorld:
         """stepper_time False: the motors' steps take no simulated time (a driver above them sleeps instead)."""
         self.scenario = scenario
         self.profile = profile if profile is not None else load_noise_profile(scenario.profile)
-        self.clock = VirtualClock()
+        self.clock = PacedClock() if scenario.real_time else VirtualClock()
         streams = np.random.default_rng(scenario.seed).spawn(7)
         unit_rng, gyro_rng, accel_rng, event_rng, vehicle_rng, stepper_rng, temp_rng = streams
         self._event_rng = event_rng

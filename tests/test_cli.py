@@ -46,4 +46,5 @@ def test_run_on_the_default_config_prints_heading_and_sigma(tmp_path, capsys, mo
 def test_run_json(tmp_path, capsys):
     assert main(["run", "--laps", "1", "--json", "--out", str(tmp_path / "r")]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["recording"] == str(tmp_path / "r") and "heading_deg" in d
+    assert d["recording"].startswith(str(tmp_path / "r")) and "heading_deg" in d
+    assert d["autopilot_accepted"] is True and d["hardware"] == "sim"

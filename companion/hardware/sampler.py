@@ -6,8 +6,8 @@ sets it). A sample stamped more than half a period after its tick counts as late
 not be started before the next one was due (or was due before the previous sample's stamp) is
 counted as missed and skipped (no catch-up burst: the timestamps stay honest
 and the dwell pipeline uses them). Each block is checked for readings no working sensor gives: a gyro
-or accelerometer axis whose raw count does not change over a whole block of at least
-STUCK_MIN_SAMPLES (the white noise alone is several LSB per sample on both parts), and a mean
+or accelerometer axis whose raw count has not changed for STUCK_MIN_SAMPLES samples in a row, across
+blocks (the white noise alone is several LSB per sample on both parts), and a mean
 acceleration far from 1 g while the rig is still.
 
 Frames: chip readings are mapped into the S-frame (x forward, y right, z down) by each sensor's
@@ -56,6 +56,8 @@ class SampledImu:
         self._gyro_axes = np.asarray(gyro_axes, dtype=float)
         self._accel_axes = np.asarray(accel_axes, dtype=float)
         self.last_stats: SamplingStats | None = None
+        self._last_raw = np.full(6, np.iinfo(np.int64).min, dtype=np.int64)
+        self._run_length = np.zeros(6, dtype=np.int64)
 
     def acquire(self, n_samples: int) -> ImuBlock:
         n = int(n_samples)
@@ -98,12 +100,18 @@ class SampledImu:
 
     def _check(self, graw: np.ndarray, araw: np.ndarray, accel_mps2: np.ndarray) -> None:
         n = graw.shape[0]
-        if n >= STUCK_MIN_SAMPLES:
-            for where, raw in ((self.gyro.where, graw), (self.accel.where, araw)):
-                stuck = [axis for axis in range(3) if np.all(raw[:, axis] == raw[0, axis])]
-                if stuck:
-                    names = ", ".join("xyz"[a] for a in stuck)
-                    raise SensorReadingError(f"{where}: chip axis {names} stuck at raw {int(raw[0, stuck[0]])} for {n} samples")
+        raw = np.hstack([graw, araw])
+        for i in range(n):
+            same = raw[i] == self._last_raw
+            self._run_length = np.where(same, self._run_length + 1, 1)
+            self._last_raw = raw[i]
+        stuck = np.flatnonzero(self._run_length >= STUCK_MIN_SAMPLES)
+        if stuck.size:
+            where = self.gyro.where if stuck[0] < 3 else self.accel.where
+            axes = ", ".join("xyz"[a % 3] for a in stuck if (a < 3) == (stuck[0] < 3))
+            count = int(self._run_length[stuck[0]])
+            self._run_length[:] = 0
+            raise SensorReadingError(f"{where}: chip axis {axes} stuck at raw {int(self._last_raw[stuck[0]])} for {count} samples")
         g_norm = float(np.linalg.norm(accel_mps2.mean(axis=0))) / STANDARD_GRAVITY_MPS2
         if not GRAVITY_SANITY_G[0] <= g_norm <= GRAVITY_SANITY_G[1]:
             raise SensorReadingError(f"{self.accel.where}: mean acceleration {g_norm:.3f} g over {n} samples: not a still sensor on Earth")

@@ -15,6 +15,7 @@ from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.dwell import Dwell
 from companion.procedure.closure import LapClosure, lap_closure
 from companion.procedure.ports import Imu
+from companion.procedure.still_acquire import acquire_still
 from companion.procedure.schedule import Schedule
 from companion.procedure.turntable import Turntable
 from companion.recording.writer import RecordingWriter
@@ -83,6 +84,7 @@ def record_laps(
     first_lap: int = 0,
     stop_after_lap: Callable[[int], bool] | None = None,
     max_failed_in_a_row: int = 3,
+    max_remeasure: int = 5,
     on_closure: Callable[[LapClosure], None] | None = None,
     accel_model: AccelTemperatureModel | None = None,
 ) -> int:
@@ -91,7 +93,9 @@ def record_laps(
 
     A SensorError while dwelling fails that position only: it is written as missing with the error as
     its reason and the run goes on. max_failed_in_a_row failures in a row (a sensor that is gone, not a
-    glitch) end the run with a SensorError; everything recorded so far stays on disk.
+    glitch) end the run with a SensorError; everything recorded so far stays on disk. A dwell the
+    Imu reports as disturbed (DwellDisturbed: the vehicle moved) is measured again, up to max_remeasure
+    times, then written as missing.
 
     When the schedule closes its lap (last yaw 360 deg, the paper's position 16) and on_closure and
     accel_model are given, each lap's closure check (closure.py) is reported through on_closure."""
@@ -106,7 +110,7 @@ def record_laps(
         for position, yaw in enumerate(schedule.yaw_deg):
             turntable.move_yaw_to(yaw)
             try:
-                block = imu.acquire(n_samples)
+                block = acquire_still(imu, n_samples, max_remeasure)
             except SensorError as exc:
                 writer.write_missing(lap, position, yaw, str(exc))
                 failed_in_a_row += 1

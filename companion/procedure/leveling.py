@@ -13,6 +13,7 @@ from companion.exceptions import TurntableError
 from companion.northfinding.accel_correction import AccelTemperatureModel, correct_acceleration_g
 from companion.northfinding.attitude import tilt_from_acceleration
 from companion.procedure.ports import Imu
+from companion.procedure.still_acquire import acquire_still
 from companion.procedure.turntable import Turntable
 
 _GRAVITY_TOLERANCE_G = 0.05
@@ -48,7 +49,7 @@ def level_turntable(
     step_deg = 360.0 / turntable.roll.steps_per_rev
     roll0, pitch0 = turntable.roll_index, turntable.pitch_index
     for iteration in range(1, max_iterations + 1):
-        block = imu.acquire(samples)
+        block = acquire_still(imu, samples)
         roll, pitch, g_norm = tilt_deg(block.accel_mps2, block.temp_c, accel_model)
         if abs(g_norm - 1.0) > _GRAVITY_TOLERANCE_G:
             raise TurntableError(

@@ -1,0 +1,1 @@
+"""The companion service: MAVLink link, commands, parameters, safety, alignment runs and heading injection."""

@@ -1,0 +1,77 @@
+"""`north-finder setup-autopilot`: read the autopilot parameters the heading injection needs and, only when
+asked, set them (PARAM_SET, then read back).
+
+ArduPilot / ArduSub (EKF3 with external-nav yaw): AHRS_EKF_TYPE = 3, VISO_TYPE = 1 (MAVLink; takes
+effect after a reboot), EK3_SRC1_YAW = 6 (ExternalNav), EK3_SRC2_YAW = 6 (so the service's yaw reset,
+a switch to source set 2 and back, keeps using our yaw), VISO_YAW_M_NSE <= 0.05 rad (2.9 deg, so it
+does not floor our sigma above the EKF's own 5 deg per-sample minimum). PX4 (EKF2): EKF2_EV_CTRL = 8
+(yaw only), EKF2_EV_NOISE_MD = 0 (use the message's covariance).
+"""
+
+from dataclasses import dataclass
+from typing import Callable
+
+MAV_PARAM_TYPE_REAL32 = 9
+
+
+@dataclass(frozen=True)
+class Wanted:
+    name: str
+    value: float
+    at_most: bool = False
+    needs_reboot: bool = False
+
+    def ok(self, current: float | None) -> bool:
+        if current is None:
+            return False
+        return current <= self.value + 1e-6 if self.at_most else abs(current - self.value) < 1e-6
+
+
+WANTED = {
+    "ardupilot": (Wanted("AHRS_EKF_TYPE", 3), Wanted("VISO_TYPE", 1, needs_reboot=True), Wanted("EK3_SRC1_YAW", 6),
+                  Wanted("EK3_SRC2_YAW", 6), Wanted("VISO_YAW_M_NSE", 0.05, at_most=True)),
+    "px4": (Wanted("EKF2_EV_CTRL", 8), Wanted("EKF2_EV_NOISE_MD", 0)),
+}
+
+
+@dataclass(frozen=True)
+class ParamCheck:
+    name: str
+    current: float | None
+    wanted: Wanted
+    set_to: float | None
+
+    @property
+    def ok(self) -> bool:
+        return self.wanted.ok(self.current)
+
+
+def setup_autopilot(link, vehicle, poll: Callable[[], None], clock, autopilot: str, apply: bool, timeout_s: float = 10.0) -> list[ParamCheck]:
+    """Wait for the autopilot, read each wanted parameter, set the wrong ones when apply, read back."""
+    deadline = clock.monotonic_s() + timeout_s
+    while vehicle.sysid is None:
+        if clock.monotonic_s() > deadline:
+            raise TimeoutError(f"no autopilot HEARTBEAT on {link.url} within {timeout_s:g} s")
+        poll()
+        clock.sleep_s(0.05)
+    mav = link.mav
+
+    def read(name: str) -> float | None:
+        vehicle.params.pop(name, None)
+        link.send(mav.param_request_read_encode(vehicle.sysid, vehicle.compid, name.encode(), -1))
+        end = clock.monotonic_s() + 2.0
+        while name not in vehicle.params and clock.monotonic_s() < end:
+            poll()
+            clock.sleep_s(0.05)
+        return vehicle.params.get(name)
+
+    out = []
+    for w in WANTED[autopilot]:
+        current = read(w.name)
+        set_to = None
+        if apply and current is not None and not w.ok(current):
+            link.send(mav.param_set_encode(vehicle.sysid, vehicle.compid, w.name.encode(), float(w.value), MAV_PARAM_TYPE_REAL32))
+            set_to = w.value
+            current = read(w.name)
+        out.append(ParamCheck(w.name, current, w, set_to))
+    return out

@@ -1,0 +1,74 @@
+"""Safety and liveness between the procedure and the service: every stepper move is allowed by the
+service first, and dwells are taken in short chunks with the service polled between them.
+
+GuardedStepper.move() asks `permit()` before each move; permit blocks (polling the service) while the
+vehicle's state is unknown, and raises RunAborted when the vehicle is armed or moving (or the run is
+cancelled). ChunkedImu acquires a dwell in chunks of `chunk_s`, calls `between()` after each, and
+raises DwellDisturbed when the service saw motion during the dwell, so the position is re-measured.
+"""
+
+from typing import Callable
+
+import numpy as np
+
+from companion.exceptions import DwellDisturbed
+from companion.procedure.ports import Imu, ImuBlock, Stepper
+
+
+class GuardedStepper:
+    """Moves in chunks of chunk_steps with permit() before each, so a move stops within one chunk
+    (0.16 s at 16 steps) of arming; position_steps counts the steps actually made."""
+
+    def __init__(self, motor: Stepper, permit: Callable[[], None], chunk_steps: int = 16):
+        self._motor = motor
+        self._permit = permit
+        self._chunk = int(chunk_steps)
+        self.steps_per_rev = motor.steps_per_rev
+        self.step_period_s = motor.step_period_s
+        self.position_steps = 0
+
+    def move(self, steps: int) -> None:
+        steps = int(steps)
+        sign = 1 if steps > 0 else -1
+        left = abs(steps)
+        while left > 0:
+            self._permit()
+            k = min(self._chunk, left)
+            self._motor.move(sign * k)
+            self.position_steps += sign * k
+            left -= k
+
+    def release(self) -> None:
+        self._motor.release()
+
+    @property
+    def energised(self) -> bool:
+        return self._motor.energised
+
+
+class ChunkedImu:
+    def __init__(self, imu: Imu, chunk_s: float, between: Callable[[], None], disturbed_since: Callable[[float], bool], clock):
+        self._imu = imu
+        self.sample_rate_hz = imu.sample_rate_hz
+        self._chunk = max(1, int(round(chunk_s * imu.sample_rate_hz)))
+        self._between = between
+        self._disturbed_since = disturbed_since
+        self._clock = clock
+
+    def acquire(self, n_samples: int) -> ImuBlock:
+        start = self._clock.monotonic_s()
+        blocks = []
+        left = int(n_samples)
+        while left > 0:
+            k = min(self._chunk, left)
+            blocks.append(self._imu.acquire(k))
+            left -= k
+            self._between()
+            if self._disturbed_since(start):
+                raise DwellDisturbed(f"the vehicle moved during the dwell started at t = {start:.1f} s")
+        return ImuBlock(
+            t_s=np.concatenate([b.t_s for b in blocks]),
+            gyro_dps=np.concatenate([b.gyro_dps for b in blocks]),
+            accel_mps2=np.concatenate([b.accel_mps2 for b in blocks]),
+            temp_c=np.concatenate([b.temp_c for b in blocks]),
+        )

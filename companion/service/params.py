@@ -1,0 +1,124 @@
+"""The service's settings as MAVLink parameters of our component (PARAM_REQUEST_LIST / _READ / PARAM_SET /
+PARAM_VALUE), validated and persisted atomically.
+
+Persistence is an overlay file (`service.params_file`, YAML format `north-finder-params` v1) read
+over the config at start, rather than a rewrite of the config itself: the config keeps its comments
+and can stay read-only (the shipped one lives in the package), and a corrupt overlay is reported by
+name and ignored in favour of the config's values.
+"""
+
+import math
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import yaml
+
+from companion.atomic_file import write_text_atomic
+from companion.exceptions import ConfigError
+from companion.yaml_fields import Fields, load_yaml_mapping
+
+MAV_PARAM_TYPE_INT32 = 6
+MAV_PARAM_TYPE_REAL32 = 9
+PARAMS_FORMAT = "north-finder-params"
+PARAMS_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ServiceParams:
+    """Live settings (units in names). 0 for target sigma or time limit means none."""
+
+    laps: int
+    target_sigma_deg: float
+    time_limit_s: float
+    method: int
+    auto_align: int
+    stationary_s: float
+    mount_yaw_deg: float
+    latitude_deg: float
+    fresh_heading_s: float
+    inject: int
+    on_disturbance: int
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    field: str
+    kind: int
+    low: float
+    high: float
+    doc: str
+
+
+PARAMS = (
+    ParamSpec("NF_LAPS", "laps", MAV_PARAM_TYPE_INT32, 1, 1000, "most laps per run"),
+    ParamSpec("NF_TARGET_SD", "target_sigma_deg", MAV_PARAM_TYPE_REAL32, 0.0, 90.0, "stop when sigma below this, deg (0: none)"),
+    ParamSpec("NF_TIME_LIM", "time_limit_s", MAV_PARAM_TYPE_REAL32, 0.0, 86400.0, "most acquisition time, s (0: none)"),
+    ParamSpec("NF_METHOD", "method", MAV_PARAM_TYPE_INT32, 1, 2, "1 kalman (ours), 2 paper"),
+    ParamSpec("NF_AUTO", "auto_align", MAV_PARAM_TYPE_INT32, 0, 1, "align automatically when disarmed and still"),
+    ParamSpec("NF_STILL_S", "stationary_s", MAV_PARAM_TYPE_REAL32, 5.0, 3600.0, "still this long before an automatic run, s"),
+    ParamSpec("NF_MOUNT_YAW", "mount_yaw_deg", MAV_PARAM_TYPE_REAL32, -180.0, 180.0, "turntable home yaw from vehicle x, deg clockwise"),
+    ParamSpec("NF_LAT", "latitude_deg", MAV_PARAM_TYPE_REAL32, -89.0, 89.0, "site latitude, deg"),
+    ParamSpec("NF_FRESH_S", "fresh_heading_s", MAV_PARAM_TYPE_REAL32, 60.0, 604800.0, "a heading younger than this is fresh, s"),
+    ParamSpec("NF_INJECT", "inject", MAV_PARAM_TYPE_INT32, 0, 1, "stream the heading to the autopilot"),
+    ParamSpec("NF_ON_DISTURB", "on_disturbance", MAV_PARAM_TYPE_INT32, 0, 1, "armed or moved mid-run: 0 abort, 1 pause"),
+)
+BY_NAME = {p.name: p for p in PARAMS}
+assert all(len(p.name) <= 16 for p in PARAMS)
+assert {p.field for p in PARAMS} == {f.name for f in fields(ServiceParams)}
+
+
+def param_value(params: ServiceParams, spec: ParamSpec) -> float:
+    return float(getattr(params, spec.field))
+
+
+def check_value(spec: ParamSpec, value) -> float | int:
+    """The value to store, or ValueError naming the parameter and the range."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{spec.name}: {value!r} is not a finite number")
+    if not spec.low <= value <= spec.high:
+        raise ValueError(f"{spec.name}: {value:g} outside {spec.low:g}..{spec.high:g}")
+    if spec.kind == MAV_PARAM_TYPE_INT32:
+        if value != int(value):
+            raise ValueError(f"{spec.name}: {value:g} must be a whole number")
+        return int(value)
+    return float(value)
+
+
+def with_param(params: ServiceParams, name: str, value) -> ServiceParams:
+    spec = BY_NAME.get(name)
+    if spec is None:
+        raise KeyError(name)
+    return replace(params, **{spec.field: check_value(spec, value)})
+
+
+def save_params(path, params: ServiceParams) -> None:
+    data = {"format": PARAMS_FORMAT, "version": PARAMS_VERSION,
+            "values": {p.name: getattr(params, p.field) for p in PARAMS}}
+    try:
+        write_text_atomic(Path(path), yaml.safe_dump(data, sort_keys=False))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write parameters: {exc.strerror or exc}") from None
+
+
+def load_params_overlay(path, base: ServiceParams) -> ServiceParams:
+    """base with the overlay's values; a missing file is base. Bad content raises ConfigError naming it."""
+    path = Path(path)
+    if not path.exists():
+        return base
+    f = Fields(load_yaml_mapping(path), str(path))
+    if f.text("format") != PARAMS_FORMAT:
+        raise f.error("format", f"expected {PARAMS_FORMAT!r}")
+    if f.integer("version") != PARAMS_VERSION:
+        raise f.error("version", f"unsupported (this reader knows version {PARAMS_VERSION})")
+    values = f.section("values")
+    out = base
+    for name in list(values.data):
+        if name not in BY_NAME:
+            raise values.error(str(name), "unknown parameter")
+        try:
+            out = with_param(out, name, values.raw(name))
+        except ValueError as exc:
+            raise values.error(name, str(exc)) from None
+    f.reject_unknown()
+    return out

@@ -1,0 +1,105 @@
+"""Composition of the service from a config: the rig, the link (or the simulated autopilot and ground
+station on loopback UDP), the live parameters (config plus the persisted overlay) and the service."""
+
+import logging
+import math
+from dataclasses import dataclass
+
+from companion.calibration_file import load_accel_calibration
+from companion.exceptions import ConfigError
+from companion.rig_factory import ConfiguredRig, open_configured_rig
+from companion.service.link import MavlinkLink
+from companion.service.params import ServiceParams, load_params_overlay
+from companion.service.service import NorthFinderService
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class ServiceBundle:
+    service: NorthFinderService
+    rig: ConfiguredRig
+    link: MavlinkLink
+    autopilot: object | None = None
+    ground_station: object | None = None
+
+    def close(self) -> None:
+        for part in (self.ground_station, self.autopilot, self.link):
+            if part is not None:
+                part.close()
+        self.rig.close()
+
+
+def params_from_config(config) -> ServiceParams:
+    pr, sv = config.procedure, config.service
+    base = ServiceParams(
+        laps=pr.laps, target_sigma_deg=pr.target_sigma_deg or 0.0, time_limit_s=pr.time_limit_s or 0.0,
+        method=1 if pr.method == "kalman" else 2, auto_align=int(sv.auto_align), stationary_s=sv.stationary_s,
+        mount_yaw_deg=sv.mount_yaw_offset_deg, latitude_deg=math.nan if config.latitude_deg is None else config.latitude_deg,
+        fresh_heading_s=sv.fresh_heading_s, inject=int(sv.inject), on_disturbance=0 if sv.on_disturbance == "abort" else 1,
+    )
+    if sv.params_file is None:
+        return base
+    try:
+        return load_params_overlay(sv.params_file, base)
+    except ConfigError as exc:
+        log.error("%s; using the config's values", exc)
+        return base
+
+
+def build_service(config, profile: str | None = None, laps: int | None = None, on_event=None, with_ground_station: bool = True) -> ServiceBundle:
+    sv = config.service
+    rig = open_configured_rig(config, profile)
+    params = params_from_config(config)
+    if laps is not None:
+        from dataclasses import replace
+
+        params = replace(params, laps=int(laps))
+    truth = rig.truth_heading_deg() if rig.truth_heading_deg is not None else 0.0
+    try:
+        link, autopilot, gcs, pollers = open_link(config, rig.clock, (truth - sv.mount_yaw_offset_deg) % 360.0, with_ground_station)
+    except ConfigError:
+        rig.close()
+        raise
+    service = NorthFinderService(config, sv, params, link, rig.clock, rig, load_accel_calibration(config.accel_calibration),
+                                 config.recordings_dir, pollers, on_event)
+    return ServiceBundle(service, rig, link, autopilot, gcs)
+
+
+def open_link(config, clock, true_yaw_deg: float = 0.0, with_ground_station: bool = True):
+    """(link, simulated autopilot or None, simulated ground station or None, pollers) for service.link."""
+    sv = config.service
+    autopilot = gcs = None
+    pollers = ()
+    try:
+        if sv.link == "sim":
+            from sim.autopilot import DEFAULT_PARAMS, SimAutopilot
+            from sim.ground_station import SimGroundStation
+
+            link = MavlinkLink("udpin:127.0.0.1:0", 1, sv.component_id, sv.signing_key, clock=clock)
+            sa = config.simulated_autopilot
+            autopilot = SimAutopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", true_yaw_deg,
+                                     params=dict(DEFAULT_PARAMS) if sa.params == "factory" else None, signing_key=sv.signing_key,
+                                     origin_latitude_deg=sa.origin_latitude_deg, events=sa.events)
+            pollers = (autopilot.poll,)
+            if with_ground_station:
+                gcs = SimGroundStation(f"udpout:127.0.0.1:{autopilot.gcs_port}", signing_key=sv.signing_key)
+                pollers = (autopilot.poll, _scripted_gcs(gcs, clock.monotonic_s(), sa))
+        else:
+            link = MavlinkLink(sv.link, 1, sv.component_id, sv.signing_key, baud=sv.baud, clock=clock)
+    except OSError as exc:
+        raise ConfigError(f"{config.source}: service.link {sv.link!r}: {exc}") from None
+    return link, autopilot, gcs, pollers
+
+
+def _scripted_gcs(gcs, t0: float, sa):
+    """The ground station's poll, which also sends the configured start command once at gcs_start_at_s."""
+    state = {"sent": sa.gcs_start_at_s is None}
+
+    def poll(now: float) -> None:
+        gcs.poll(now)
+        if not state["sent"] and now - t0 >= sa.gcs_start_at_s:
+            state["sent"] = True
+            gcs.start(*sa.gcs_start_params)
+
+    return poll

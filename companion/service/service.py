@@ -1,0 +1,627 @@
+"""The north-finder companion service: one cooperative loop over the MAVLink link, the safety rules and the
+alignment run.
+
+Identity: an onboard component (compid 191 by default) of the autopilot's system, learned from the
+autopilot's HEARTBEAT (never 255, the ground station's); HEARTBEAT at 1 Hz with
+MAV_TYPE_ONBOARD_CONTROLLER / MAV_AUTOPILOT_INVALID, NORTH_FINDER_STATUS at 1 Hz. Nothing is sent
+before the autopilot has been heard.
+
+Triggers: MAV_CMD_NORTH_FINDER_START from an allowed ground station (COMMAND_ACK IN_PROGRESS with
+progress repeatedly, then ACCEPTED / FAILED / DENIED / CANCELLED, and a STATUSTEXT with the reason),
+COMMAND_CANCEL, or automatic alignment when enabled, the vehicle has been disarmed and still for
+`stationary_s` and no fresh heading exists. A second start while running is refused.
+
+Safety: the turntable only moves when the autopilot's last HEARTBEAT is fresh and says disarmed and
+the vehicle is still; arming mid-run aborts (or pauses, per `on_disturbance`) at the next stepper
+chunk or dwell chunk; motion during a dwell re-measures the position; a link loss pauses motion and
+aborts after `link_loss_abort_s`.
+
+The run itself is the same procedure as everywhere (level, laps, stop rule, estimate); the service
+polls the link between dwell chunks and stepper chunks (guards.py), so it stays responsive in real
+time and in virtual time alike.
+"""
+
+import logging
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable
+
+from companion.exceptions import MethodInputError, NorthFinderError, RunAborted
+from companion.methods import estimate_heading
+from companion.northfinding.circular import wrap_180, wrap_360
+from companion.northfinding.heading_carry import CarriedHeading
+from companion.procedure.acquisition import DwellCollector
+from companion.procedure.north_finding_run import run_acquisition
+from companion.procedure.stop_rule import StopRule
+from companion.procedure.turntable import Turntable
+from companion.service import commands as cmd
+from companion.service import injection
+from companion.service.guards import ChunkedImu, GuardedStepper
+from companion.service.params import BY_NAME, PARAMS, ServiceParams, param_value, save_params, with_param
+from companion.service.settings import ServiceSettings
+from companion.service.vehicle_state import VehicleState
+
+log = logging.getLogger(__name__)
+
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_AUTOPILOT_INVALID = 8
+MAV_STATE_ACTIVE = 4
+MAV_STATE_STANDBY = 3
+MAV_SEVERITY_ERROR = 3
+MAV_SEVERITY_WARNING = 4
+MAV_SEVERITY_NOTICE = 5
+MAV_SEVERITY_INFO = 6
+MAV_CMD_SET_EKF_SOURCE_SET = 42007
+STEPPER_CHUNK = 16
+STATES = {"idle": 0, "leveling": 1, "acquiring": 2, "paused": 3, "injecting": 4, "failed": 5}
+
+
+@dataclass(frozen=True)
+class AlignmentOutcome:
+    """How one alignment ended: ok, heading of the vehicle x axis (deg) and sigma, the result, whether the
+    autopilot took the heading (None while unknown), and why."""
+
+    ok: bool
+    heading_deg: float | None
+    sigma_deg: float | None
+    result: object | None
+    reason: str
+    recording: Path | None
+    accepted: bool | None = None
+    acceptance_detail: str = ""
+    truth_heading_deg: float | None = None
+
+
+@dataclass
+class _Requester:
+    system: int
+    component: int
+    command: int
+
+
+class NorthFinderService:
+    def __init__(self, config, settings: ServiceSettings, params: ServiceParams, link, clock, rig, accel_model,
+                 recordings_dir: Path, pollers: tuple[Callable[[float], None], ...] = (), on_event: Callable[[str], None] | None = None):
+        self.config, self.settings, self.params = config, settings, params
+        self.link, self.clock, self.rig, self.accel_model = link, clock, rig, accel_model
+        self.recordings_dir = Path(recordings_dir)
+        self.pollers = pollers
+        self.on_event = on_event
+        self.vehicle = VehicleState(settings.stillness, settings.heartbeat_timeout_s)
+        self.mav = link.mav
+        self.started_s = clock.monotonic_s()
+        self.state = "idle"
+        self.progress = 0
+        self.laps_done = 0
+        self.tilt_deg: tuple[float, float] | None = None
+        self.temp_c: float | None = None
+        self.pending_start: cmd.StartRequest | None = None
+        self.requester: _Requester | None = None
+        self.cancel_requested = False
+        self.running = False
+        self.carried: CarriedHeading | None = None
+        self.aligned_at_s: float | None = None
+        self.reset_counter = 0
+        self.ekf_has_our_yaw = False
+        self.outcomes: list[AlignmentOutcome] = []
+        self.injected = 0
+        self.px4_command_ok: bool | None = None
+        self._next_heartbeat_s = self.started_s
+        self._next_status_s = self.started_s
+        self._next_progress_s = self.started_s
+        self._next_inject_s = self.started_s
+        self._last_alive = False
+        self._boots_seen = 0
+        self._pending_confirm: dict | None = None
+        self._reboot_handled = 0
+        self.remeasured = 0
+        self._autopilot_found = False
+        self.autopilot_param_problems: dict[str, float] = {}
+        self._last_end_s = 0.0
+        self._resume_state = "acquiring"
+        self._guards = tuple(GuardedStepper(m, self._permit_motion, STEPPER_CHUNK) for m in (rig.turntable.roll, rig.turntable.pitch, rig.turntable.yaw))
+        self.turntable = Turntable(*self._guards, clock, rig.turntable.release_coils_when_dwelling, settle_s=rig.turntable.settle_s)
+        self.imu = ChunkedImu(rig.imu, settings.poll_interval_s, self.poll, self._disturbed_since, clock)
+        self.imu_before = self._wait_still
+
+    # ---- events and messages -------------------------------------------------------------------
+    def _event(self, text: str) -> None:
+        log.info("%s", text)
+        if self.on_event is not None:
+            self.on_event(text)
+
+    def statustext(self, severity: int, text: str) -> None:
+        self._event(text)
+        if self.vehicle.sysid is None:
+            return
+        data = text.encode("utf-8")[:50]
+        self.link.send(self.mav.statustext_encode(severity, data))
+
+    def _ack(self, result: int, progress: int = 0, param2: int = 0, who: _Requester | None = None) -> None:
+        who = who or self.requester
+        if who is None:
+            return
+        self.link.send(self.mav.command_ack_encode(who.command, result, progress, param2, who.system, who.component))
+
+    def set_state(self, state: str) -> None:
+        if state != self.state:
+            log.info("state %s -> %s", self.state, state)
+            self.state = state
+
+    # ---- the loop ------------------------------------------------------------------------------
+    def poll(self) -> None:
+        now = self.clock.monotonic_s()
+        for poller in self.pollers:
+            poller(now)
+        for msg in self.link.receive():
+            self._handle(msg, now)
+        self._periodic(now)
+
+    def _handle(self, msg, now: float) -> None:
+        t = msg.get_type()
+        self.vehicle.update(msg, now)
+        if t == "HEARTBEAT" and self.vehicle.sysid is not None and not self._autopilot_found:
+            self._autopilot_found = True
+            self.link.set_source_system(self.vehicle.sysid)
+            self._event(f"autopilot found: system {self.vehicle.sysid}, component {self.vehicle.compid}; we are {self.vehicle.sysid}/{self.settings.component_id}")
+            self._request_autopilot_params()
+        if t == "PARAM_VALUE" and msg.get_srcSystem() == self.vehicle.sysid and msg.get_srcComponent() == self.vehicle.compid:
+            self._check_autopilot_param(msg.param_id, float(msg.param_value))
+        if t == "COMMAND_LONG":
+            self._on_command_long(msg)
+        elif t == "COMMAND_CANCEL":
+            self._on_cancel(msg)
+        elif t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
+            self._on_param(msg)
+        elif t == "COMMAND_ACK" and msg.command == injection.MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE and msg.get_srcSystem() == self.vehicle.sysid:
+            self.px4_command_ok = msg.result == cmd.MAV_RESULT_ACCEPTED
+
+    def _request_autopilot_params(self) -> None:
+        """Ask for the parameters injection needs; a wrong one is reported (setup-autopilot sets them)."""
+        from companion.service.autopilot_setup import WANTED
+
+        v = self.vehicle
+        for w in WANTED[self.settings.autopilot]:
+            self.link.send(self.mav.param_request_read_encode(v.sysid, v.compid, w.name.encode(), -1))
+
+    def _check_autopilot_param(self, name: str, value: float) -> None:
+        from companion.service.autopilot_setup import WANTED
+
+        for w in WANTED[self.settings.autopilot]:
+            if w.name == name and not w.ok(value):
+                self.autopilot_param_problems[name] = value
+                self.statustext(MAV_SEVERITY_WARNING, f"NF: {name}={value:g}, needs {w.value:g}")
+            elif w.name == name:
+                self.autopilot_param_problems.pop(name, None)
+
+    def _for_us(self, msg) -> bool:
+        return msg.target_system == self.vehicle.sysid and msg.target_component == self.settings.component_id
+
+    def _allowed(self, msg) -> bool:
+        return msg.get_srcSystem() in self.settings.allowed_systems
+
+    def _on_command_long(self, msg) -> None:
+        if self.vehicle.sysid is None or not self._for_us(msg):
+            return
+        who = _Requester(msg.get_srcSystem(), msg.get_srcComponent(), msg.command)
+        if not self._allowed(msg):
+            self._ack(cmd.MAV_RESULT_DENIED, who=who)
+            self.statustext(MAV_SEVERITY_WARNING, f"NF: command from system {who.system} refused (not allowed)")
+            return
+        if msg.command != self.mav_cmd_start:
+            self._ack(cmd.MAV_RESULT_UNSUPPORTED, who=who)
+            return
+        if self.running or self.pending_start is not None:
+            self._ack(cmd.MAV_RESULT_TEMPORARILY_REJECTED, who=who)
+            self.statustext(MAV_SEVERITY_WARNING, "NF: a run is in progress; start refused")
+            return
+        parsed = cmd.parse_start((msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7), f"system {who.system}")
+        if isinstance(parsed, cmd.Rejection):
+            self._ack(parsed.result, who=who)
+            self.statustext(MAV_SEVERITY_ERROR, f"NF: {parsed.reason}"[:50])
+            self._event(parsed.reason)
+            return
+        refusal = self._start_refusal()
+        if refusal:
+            self._ack(cmd.MAV_RESULT_DENIED, who=who)
+            self.statustext(MAV_SEVERITY_ERROR, f"NF: {refusal}")
+            return
+        self.requester = who
+        self.pending_start = parsed
+        self._ack(cmd.MAV_RESULT_IN_PROGRESS, 0)
+
+    @property
+    def mav_cmd_start(self) -> int:
+        from companion.service import dialect
+
+        return dialect.load().MAV_CMD_NORTH_FINDER_START
+
+    def _on_cancel(self, msg) -> None:
+        if self.vehicle.sysid is None or not self._for_us(msg) or msg.command != self.mav_cmd_start:
+            return
+        if not self._allowed(msg):
+            self.statustext(MAV_SEVERITY_WARNING, f"NF: cancel from system {msg.get_srcSystem()} refused")
+            return
+        if self.running:
+            self.cancel_requested = True
+
+    def _start_refusal(self) -> str:
+        now = self.clock.monotonic_s()
+        if not self.vehicle.link_alive(now):
+            return "no autopilot heartbeat"
+        if self.vehicle.armed:
+            return "vehicle armed: turntable must not move"
+        if self._latitude() is None:
+            return "no latitude (config or autopilot origin)"
+        return ""
+
+    def _latitude(self) -> float | None:
+        lat = self.params.latitude_deg
+        if math.isfinite(lat):
+            return lat
+        return self.vehicle.origin_latitude_deg
+
+    # ---- parameters ----------------------------------------------------------------------------
+    def _param_msg(self, index: int):
+        spec = PARAMS[index]
+        return self.mav.param_value_encode(spec.name.encode(), param_value(self.params, spec), spec.kind, len(PARAMS), index)
+
+    def _on_param(self, msg) -> None:
+        if self.vehicle.sysid is None or not self._for_us(msg):
+            return
+        t = msg.get_type()
+        if t == "PARAM_REQUEST_LIST":
+            for i in range(len(PARAMS)):
+                self.link.send(self._param_msg(i))
+            return
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+        name = name.rstrip("\x00")
+        if t == "PARAM_REQUEST_READ":
+            index = msg.param_index if 0 <= msg.param_index < len(PARAMS) else [p.name for p in PARAMS].index(name) if name in BY_NAME else -1
+            if index >= 0:
+                self.link.send(self._param_msg(index))
+            return
+        if not self._allowed(msg):
+            self.statustext(MAV_SEVERITY_WARNING, f"NF: PARAM_SET from system {msg.get_srcSystem()} refused")
+            return
+        if name not in BY_NAME:
+            self.statustext(MAV_SEVERITY_WARNING, f"NF: unknown parameter {name[:16]}")
+            return
+        index = [p.name for p in PARAMS].index(name)
+        try:
+            new = with_param(self.params, name, float(msg.param_value))
+        except ValueError as exc:
+            self.statustext(MAV_SEVERITY_ERROR, f"NF: {exc}"[:50])
+            self.link.send(self._param_msg(index))
+            return
+        if self.running and name in ("NF_MOUNT_YAW", "NF_LAT"):
+            self.statustext(MAV_SEVERITY_WARNING, f"NF: {name} cannot change during a run")
+            self.link.send(self._param_msg(index))
+            return
+        self.params = new
+        if self.settings.params_file is not None:
+            try:
+                save_params(self.settings.params_file, self.params)
+            except NorthFinderError as exc:
+                self.statustext(MAV_SEVERITY_ERROR, "NF: parameters not saved")
+                log.error("%s", exc)
+        self.link.send(self._param_msg(index))
+
+    # ---- periodic output -----------------------------------------------------------------------
+    def _periodic(self, now: float) -> None:
+        alive = self.vehicle.link_alive(now)
+        if alive and not self._last_alive and self.vehicle.last_heartbeat_s is not None and self._boots_seen:
+            self._event("autopilot link back")
+        if alive and not self._last_alive:
+            self._boots_seen += 1
+        if not alive and self._last_alive:
+            self._event("autopilot heartbeat lost")
+        if self.vehicle.reboots != self._reboot_handled:
+            self._reboot_handled = self.vehicle.reboots
+            self.ekf_has_our_yaw = False
+            self._request_autopilot_params()
+            if self.carried is not None:
+                self._pending_confirm = {"since": now}
+            self._event("autopilot rebooted: parameters re-checked; injection goes on and its EKF takes our yaw again")
+        self._last_alive = alive
+        if self.vehicle.sysid is None:
+            return
+        if now >= self._next_heartbeat_s:
+            self._next_heartbeat_s = now + 1.0
+            status = MAV_STATE_ACTIVE if self.running else MAV_STATE_STANDBY
+            self.link.send(self.mav.heartbeat_encode(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, status))
+        if now >= self._next_status_s:
+            self._next_status_s = now + 1.0
+            self._send_status(now)
+        if self.running and self.requester is not None and now >= self._next_progress_s:
+            self._next_progress_s = now + 1.0
+            self._ack(cmd.MAV_RESULT_IN_PROGRESS, min(99, self.progress))
+        self._inject(now)
+        self._confirm(now)
+
+    def _send_status(self, now: float) -> None:
+        nan = float("nan")
+        heading = sigma = nan
+        if self.carried is not None:
+            heading, sigma = self.carried.heading_deg(), self.carried.sigma_deg(now, self.settings.carry)
+        roll, pitch = self.tilt_deg if self.tilt_deg is not None else (nan, nan)
+        self.link.send(self.mav.north_finder_status_encode(
+            int((now - self.started_s) * 1000) & 0xFFFFFFFF, STATES[self.state], min(100, self.progress), self.laps_done,
+            heading, sigma, roll, pitch, self.temp_c if self.temp_c is not None else nan))
+
+    # ---- injection -----------------------------------------------------------------------------
+    def _inject(self, now: float) -> None:
+        if self.carried is None or not self.params.inject:
+            return
+        v = self.vehicle
+        if v.yaw_rate_dps is not None and v.attitude_time_s is not None:
+            self.carried = self.carried.with_rate(v.yaw_rate_dps, v.attitude_time_s)
+        period = 1.0 / self.settings.injection_rate_hz
+        sent = 0
+        while now >= self._next_inject_s and sent < 50:
+            t_send = self._next_inject_s
+            self._next_inject_s += period
+            sent += 1
+            heading = self.carried.heading_deg()
+            sigma = self.carried.sigma_deg(t_send, self.settings.carry)
+            usec = int(t_send * 1e6)
+            if self.settings.autopilot == "ardupilot":
+                self.link.send(injection.vision_position_estimate(self.mav, usec, heading, sigma, self.reset_counter))
+            elif self.px4_command_ok is False:
+                self.link.send(injection.odometry(self.mav, usec, heading, sigma, self.reset_counter))
+            else:
+                self.link.send(injection.external_attitude_command(self.mav, v.sysid, v.compid or 1, heading, sigma))
+            self.injected += 1
+        if now - self._next_inject_s > 1.0:
+            self._next_inject_s = now
+
+    def _confirm(self, now: float) -> None:
+        pc = self._pending_confirm
+        if pc is None or self.carried is None:
+            return
+        v = self.vehicle
+        if v.attitude_time_s is not None and v.attitude_time_s > pc["since"]:
+            err = abs(wrap_180(math.degrees(v.attitude_yaw_rad) - self.carried.heading_deg()))
+            if err <= self.settings.confirm_tolerance_deg:
+                texts = [s for t, _, s in v.statustexts if t >= pc["since"] and "yaw" in s.lower()]
+                detail = f"autopilot yaw {math.degrees(v.attitude_yaw_rad) % 360:.2f} deg within {err:.2f} deg of ours"
+                detail += f" ({texts[-1]!r})" if texts else ""
+                self._finish_confirm(True, detail)
+                return
+        if now - pc["since"] > self.settings.confirm_timeout_s:
+            yaw = "no ATTITUDE" if v.attitude_yaw_rad is None else f"autopilot yaw {math.degrees(v.attitude_yaw_rad) % 360:.2f} deg"
+            self._finish_confirm(False, f"not taken within {self.settings.confirm_timeout_s:g} s: {yaw}, ours {self.carried.heading_deg():.2f} deg")
+
+    def _finish_confirm(self, accepted: bool, detail: str) -> None:
+        self._pending_confirm = None
+        self.ekf_has_our_yaw = self.ekf_has_our_yaw or accepted
+        if self.outcomes:
+            self.outcomes[-1] = replace(self.outcomes[-1], accepted=accepted, acceptance_detail=detail)
+        self.statustext(MAV_SEVERITY_INFO if accepted else MAV_SEVERITY_WARNING, ("NF: autopilot took the heading" if accepted else "NF: autopilot did not take the heading"))
+        self._event(detail)
+
+    def _request_yaw_reset(self) -> None:
+        """The EKF blends a changed external yaw slowly; switching the source set and back resets its yaw."""
+        v = self.vehicle
+        for source_set in (2, 1):
+            self.link.send(self.mav.command_long_encode(v.sysid, v.compid or 1, MAV_CMD_SET_EKF_SOURCE_SET, 0, source_set, 0, 0, 0, 0, 0, 0))
+        self._event("EKF yaw reset requested (source set 2 then 1)")
+
+    # ---- safety --------------------------------------------------------------------------------
+    def _check_abort(self) -> None:
+        if self.cancel_requested:
+            raise RunAborted("cancelled by the ground station")
+        if self.vehicle.armed and self.settings_on_disturbance == "abort":
+            raise RunAborted("vehicle armed")
+
+    @property
+    def settings_on_disturbance(self) -> str:
+        return "pause" if self.params.on_disturbance == 1 else "abort"
+
+    def _wait(self, ready: Callable[[float], bool], what: str) -> None:
+        """Poll until ready(now); abort on cancel, on arming (abort policy) or after link_loss_abort_s."""
+        started = self.clock.monotonic_s()
+        paused = False
+        while True:
+            self._check_abort()
+            now = self.clock.monotonic_s()
+            if ready(now):
+                if paused:
+                    self.set_state(self._resume_state)
+                    self._event(f"resumed after {now - started:.0f} s ({what})")
+                return
+            if not paused:
+                paused = True
+                self._resume_state = self.state
+                self.set_state("paused")
+                self._event(f"paused: {what}")
+            if now - started > self.settings.link_loss_abort_s:
+                raise RunAborted(f"{what} for more than {self.settings.link_loss_abort_s:g} s")
+            self.clock.sleep_s(self.settings.poll_interval_s)
+            self.poll()
+
+    def _may_move(self, now: float) -> bool:
+        v = self.vehicle
+        return v.link_alive(now) and not v.armed and v.still_for_s(now) >= min(2.0, self.params.stationary_s)
+
+    def _permit_motion(self) -> None:
+        self.poll()
+        self._wait(self._may_move, "waiting for the vehicle to be disarmed, still and heard")
+
+    def _wait_still(self) -> None:
+        self._wait(lambda now: not self.vehicle.armed and (not self.vehicle.link_alive(now) or self.vehicle.still_for_s(now) >= 2.0),
+                   "waiting for the vehicle to be still")
+
+    def _disturbed_since(self, t_s: float) -> bool:
+        self._check_abort()
+        moved = self.vehicle.moved_since(t_s)
+        if moved:
+            self.remeasured += 1
+            self._event(f"the vehicle moved during a dwell: measuring that position again (x{self.remeasured})")
+        return moved
+
+    # ---- the alignment run ---------------------------------------------------------------------
+    def auto_start_due(self) -> bool:
+        if not self.params.auto_align or self.running or self.pending_start is not None:
+            return False
+        now = self.clock.monotonic_s()
+        if self.aligned_at_s is not None and now - self.aligned_at_s < self.params.fresh_heading_s:
+            return False
+        if self.outcomes and not self.outcomes[-1].ok and now - self._last_end_s < self.params.stationary_s:
+            return False
+        return self.vehicle.still_for_s(now) >= self.params.stationary_s and self._latitude() is not None
+
+    def run_alignment(self, request: cmd.StartRequest) -> AlignmentOutcome:
+        self.running, self.cancel_requested, self.progress, self.laps_done = True, False, 0, 0
+        self.pending_start = None
+        try:
+            outcome = self._align(request)
+        finally:
+            self.running = False
+            self._last_end_s = self.clock.monotonic_s()
+        self.outcomes.append(outcome)
+        return outcome
+
+    def _align(self, request: cmd.StartRequest) -> AlignmentOutcome:
+        p = self.params
+        pr = self.config.procedure
+        latitude = self._latitude()
+        laps = request.laps or p.laps
+        target = request.target_sigma_deg if request.target_sigma_deg is not None else (p.target_sigma_deg or None)
+        limit = request.time_limit_s if request.time_limit_s is not None else (p.time_limit_s or None)
+        method = request.method or ("kalman" if p.method == 1 else "paper")
+        schedule = pr.schedule
+        if method == "paper" and schedule.name != "paper":
+            return self._failed(f"method paper needs the paper schedule, config has {schedule.name}", None, cmd.MAV_RESULT_DENIED)
+        out = _new_run_dir(self.recordings_dir)
+        self.statustext(MAV_SEVERITY_NOTICE, f"NF: alignment started ({method}, {request.source})")
+        collector = DwellCollector()
+        sensors = self.rig.sensors
+        total_positions = laps * schedule.positions_per_lap
+
+        def on_position(prog):
+            self.progress = int(100 * (prog.lap * schedule.positions_per_lap + prog.position + 1) / total_positions)
+            if collector.dwells:
+                self.temp_c = float(collector.dwells[-1].temp_c.mean())
+
+        def decided(d):
+            self.laps_done = d.laps_done
+            if target is not None and d.sigma_deg is not None:
+                self.progress = max(self.progress, min(99, int(100 * min(1.0, (target / d.sigma_deg) ** 2))))
+            if d.sigma_deg is not None:
+                self.statustext(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg")
+
+        stop = StopRule(method, latitude, self.accel_model, collector, self.clock, laps, target, limit, decided, sensors=sensors)
+        self.set_state("leveling")
+        try:
+            self._home()
+            run = run_acquisition(
+                self.turntable, _StateImu(self.imu, self, int(round(schedule.dwell_s * self.imu.sample_rate_hz))), self.clock, self.accel_model, schedule, laps, out,
+                latitude_deg=latitude, sensors=sensors, notes=f"north-finder service, {request.source}",
+                truth_heading_deg=self.rig.truth_heading_deg, on_position=on_position, stop_after_lap=stop, collector=collector,
+            )
+        except RunAborted as exc:
+            self._note_actual_position()
+            self.turntable.release_all()
+            result = cmd.MAV_RESULT_CANCELLED if self.cancel_requested else cmd.MAV_RESULT_FAILED
+            return self._failed(f"aborted: {exc}", out, result)
+        except NorthFinderError as exc:
+            self._note_actual_position()
+            self.turntable.release_all()
+            return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
+        self.tilt_deg = (run.leveling.roll_deg, run.leveling.pitch_deg)
+        try:
+            result = estimate_heading(method, collector.dwells, latitude, self.accel_model, self.config.pipeline, sensors=sensors)
+        except MethodInputError as exc:
+            return self._failed(f"no estimate: {exc}", out, cmd.MAV_RESULT_FAILED)
+        if result.sigma_deg is None or not math.isfinite(result.heading_deg):
+            return self._failed("the method gave no heading with a sigma", out, cmd.MAV_RESULT_FAILED)
+        vehicle_heading = wrap_360(result.heading_deg - p.mount_yaw_deg)
+        now = self.clock.monotonic_s()
+        replacing = self.ekf_has_our_yaw
+        self.carried = CarriedHeading(vehicle_heading, result.sigma_deg, now)
+        self.aligned_at_s = now
+        self.reset_counter += 1
+        self._next_inject_s = now
+        if replacing and self.settings.autopilot == "ardupilot":
+            self._request_yaw_reset()
+        self._pending_confirm = {"since": now}
+        self.set_state("injecting" if p.inject else "idle")
+        self.progress = 100
+        self._ack(cmd.MAV_RESULT_ACCEPTED, 100, int(round(vehicle_heading * 100)))
+        self.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {vehicle_heading:.2f} +- {result.sigma_deg:.2f} deg")
+        self._event(f"stopped: {stop.last.reason if stop.last else ''}")
+        truth = None
+        if self.rig.truth_heading_deg is not None:
+            from companion.recording.reader import read_recording
+
+            t = read_recording(out).meta.truth_heading_deg
+            truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
+        return AlignmentOutcome(True, vehicle_heading, result.sigma_deg, result, stop.last.reason if stop.last else "", out, truth_heading_deg=truth)
+
+    def _failed(self, reason: str, out, result: int) -> AlignmentOutcome:
+        self.set_state("failed")
+        self._ack(result, self.progress)
+        self.statustext(MAV_SEVERITY_ERROR, f"NF: {reason}"[:50])
+        self._event(f"alignment failed: {reason}")
+        return AlignmentOutcome(False, None, None, None, reason, out)
+
+    def _note_actual_position(self) -> None:
+        """After an interrupted move the turntable's indices are where it was sent, not where it is."""
+        roll, pitch, yaw = self._guards
+        tt = self.turntable
+        tt.roll_index, tt.pitch_index, tt.yaw_index = roll.position_steps, pitch.position_steps, yaw.position_steps
+
+    def _home(self) -> None:
+        """Bring the stages back to where the last run started (a run aborted mid-move left them elsewhere)."""
+        tt = self.turntable
+        yaw = self._guards[2]
+        turns = round(yaw.position_steps / tt.yaw.steps_per_rev)
+        tt.yaw_index = yaw.position_steps - turns * tt.yaw.steps_per_rev
+        if tt.yaw_index:
+            tt.move_yaw_to(0.0)
+        yaw.position_steps = 0
+
+    # ---- service main loop ---------------------------------------------------------------------
+    def serve(self, until: Callable[["NorthFinderService"], bool] | None = None, max_s: float | None = None) -> None:
+        """Run until `until(self)` is true or max_s of clock time has passed (forever when both are None)."""
+        t0 = self.clock.monotonic_s()
+        while True:
+            self.poll()
+            if self.pending_start is not None:
+                self.run_alignment(self.pending_start)
+            elif self.auto_start_due():
+                self.requester = None
+                self.run_alignment(cmd.StartRequest(None, None, None, None, "automatic before a dive"))
+            if until is not None and until(self):
+                return
+            if max_s is not None and self.clock.monotonic_s() - t0 >= max_s:
+                return
+            self.clock.sleep_s(self.settings.poll_interval_s)
+
+
+class _StateImu:
+    """Waits for stillness before each block, and marks the service acquiring at the first dwell."""
+
+    def __init__(self, imu, service: NorthFinderService, dwell_samples: int):
+        self._imu = imu
+        self._service = service
+        self._dwell_samples = dwell_samples
+        self.sample_rate_hz = imu.sample_rate_hz
+
+    def acquire(self, n_samples: int):
+        self._service.imu_before()
+        if self._service.state == "leveling" and n_samples == self._dwell_samples:
+            self._service.set_state("acquiring")
+        return self._imu.acquire(n_samples)
+
+
+def _new_run_dir(root: Path) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+    for k in range(1000):
+        candidate = root / (f"run-{stamp}" if k == 0 else f"run-{stamp}-{k}")
+        if not candidate.exists():
+            return candidate
+    raise NorthFinderError(f"{root}: cannot find a free run directory name")

@@ -1,0 +1,95 @@
+"""The `service:` section of the config: MAVLink link, identity, security, triggers, injection, carry-forward.
+
+link `sim` starts the in-process simulated autopilot (sim/autopilot.py) on loopback UDP; anything
+else is a pymavlink connection string (`udpin:0.0.0.0:14550`, `tcp:127.0.0.1:5760`, `/dev/ttyAMA0`).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from companion.northfinding.heading_carry import CarryModel
+from companion.service.vehicle_state import StillnessLimits
+from companion.yaml_fields import Fields
+
+AUTOPILOTS = ("ardupilot", "px4")
+ON_DISTURBANCE = ("abort", "pause")
+
+
+@dataclass(frozen=True)
+class ServiceSettings:
+    link: str
+    baud: int
+    component_id: int
+    allowed_systems: tuple[int, ...]
+    signing_key: bytes | None
+    autopilot: str
+    heartbeat_timeout_s: float
+    link_loss_abort_s: float
+    poll_interval_s: float
+    injection_rate_hz: float
+    mount_yaw_offset_deg: float
+    auto_align: bool
+    stationary_s: float
+    fresh_heading_s: float
+    on_disturbance: str
+    stillness: StillnessLimits
+    carry: CarryModel
+    confirm_timeout_s: float
+    confirm_tolerance_deg: float
+    params_file: Path | None
+    inject: bool
+    exit_after_alignment: bool
+
+
+def _key(f: Fields) -> bytes | None:
+    v = f.raw("signing_key", None)
+    if v is None:
+        return None
+    if not isinstance(v, str) or len(v) != 64:
+        raise f.error("signing_key", "must be 64 hex digits (a 32-byte MAVLink 2 secret key) or null")
+    try:
+        return bytes.fromhex(v)
+    except ValueError:
+        raise f.error("signing_key", "must be 64 hex digits") from None
+
+
+def service_settings_from_fields(f: Fields) -> ServiceSettings:
+    allowed = f.raw("allowed_systems", [255])
+    if not isinstance(allowed, list) or not allowed or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 255 for x in allowed):
+        raise f.error("allowed_systems", f"must be a non-empty list of system ids 1..255, got {allowed!r}")
+    aa = f.section("auto_align", {})
+    still = f.section("stillness", {})
+    carry = f.section("carry", {})
+    confirm = f.section("confirm", {})
+    params_file = f.raw("params_file", None)
+    if params_file is not None and not isinstance(params_file, str):
+        raise f.error("params_file", f"must be a path or null, got {params_file!r}")
+    link = f.text("link")
+    settings = ServiceSettings(
+        link=link,
+        baud=f.integer("baud", 115200, min_value=1200),
+        component_id=f.integer("component_id", 191, min_value=1, max_value=254),
+        allowed_systems=tuple(allowed),
+        signing_key=_key(f),
+        autopilot=f.text("autopilot", "ardupilot", choices=AUTOPILOTS),
+        heartbeat_timeout_s=f.number("heartbeat_timeout_s", 3.0, positive=True),
+        link_loss_abort_s=f.number("link_loss_abort_s", 600.0, positive=True),
+        poll_interval_s=f.number("poll_interval_s", 0.1, positive=True, max_value=1.0),
+        injection_rate_hz=f.number("injection_rate_hz", 10.0, min_value=4.0, max_value=50.0),
+        mount_yaw_offset_deg=f.number("mount_yaw_offset_deg", min_value=-180.0, max_value=180.0),
+        auto_align=aa.boolean("enabled"),
+        stationary_s=aa.number("stationary_s", 60.0, min_value=5.0),
+        fresh_heading_s=aa.number("fresh_heading_s", 3600.0, min_value=60.0),
+        on_disturbance=aa.text("on_disturbance", "abort", choices=ON_DISTURBANCE),
+        stillness=StillnessLimits(still.number("max_rate_dps", 0.5, positive=True), still.number("max_speed_mps", 0.05, positive=True)),
+        carry=CarryModel(carry.number("gyro_bias_sd_dps", min_value=0.0), carry.number("angle_random_walk_deg_rts", min_value=0.0)),
+        confirm_timeout_s=confirm.number("timeout_s", 30.0, positive=True),
+        confirm_tolerance_deg=confirm.number("tolerance_deg", 1.0, positive=True),
+        params_file=Path(params_file) if params_file else None,
+        inject=f.boolean("inject", True),
+        exit_after_alignment=f.boolean("exit_after_alignment", link == "sim"),
+    )
+    for sec in (aa, still, carry, confirm):
+        sec.reject_unknown()
+    f.reject_unknown()
+    return settings

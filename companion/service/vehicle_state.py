@@ -1,0 +1,105 @@
+"""What the service knows of the autopilot, from its telemetry: identity, arming, stillness, origin, yaw.
+
+Only messages from the autopilot (the first system that sends an autopilot HEARTBEAT, component 1)
+are used. Stationary means: a fresh HEARTBEAT, disarmed, and for the last `stationary_s` every
+ATTITUDE body rate below `max_rate_dps`, every RAW_IMU / SCALED_IMU gyro below it too, and the
+LOCAL_POSITION_NED speed (where sent) below `max_speed_mps`. A reboot is seen as a HEARTBEAT after
+silence with a smaller ATTITUDE time_boot_ms than before.
+"""
+
+import math
+from dataclasses import dataclass
+
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+MAV_AUTOPILOT_INVALID = 8
+MAV_TYPE_GCS = 6
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+
+
+@dataclass(frozen=True)
+class StillnessLimits:
+    max_rate_dps: float = 0.5
+    max_speed_mps: float = 0.05
+
+
+class VehicleState:
+    def __init__(self, limits: StillnessLimits, heartbeat_timeout_s: float):
+        self.limits = limits
+        self.heartbeat_timeout_s = heartbeat_timeout_s
+        self.sysid: int | None = None
+        self.compid: int | None = None
+        self.autopilot_type: int | None = None
+        self.vehicle_type: int | None = None
+        self.armed = False
+        self.last_heartbeat_s: float | None = None
+        self.last_motion_s: float | None = None
+        self.first_seen_s: float | None = None
+        self.origin_latitude_deg: float | None = None
+        self.attitude_yaw_rad: float | None = None
+        self.attitude_time_s: float | None = None
+        self.yaw_rate_dps: float | None = None
+        self.time_boot_ms: int | None = None
+        self.reboots = 0
+        self.statustexts: list[tuple[float, int, str]] = []
+        self.params: dict[str, float] = {}
+
+    def is_autopilot_heartbeat(self, msg) -> bool:
+        return msg.type not in (MAV_TYPE_GCS, MAV_TYPE_ONBOARD_CONTROLLER) and msg.autopilot != MAV_AUTOPILOT_INVALID
+
+    def update(self, msg, now_s: float) -> None:
+        t = msg.get_type()
+        if t == "HEARTBEAT":
+            if self.sysid is None and self.is_autopilot_heartbeat(msg):
+                self.sysid, self.compid = msg.get_srcSystem(), msg.get_srcComponent()
+                self.first_seen_s = now_s
+            if (msg.get_srcSystem(), msg.get_srcComponent()) != (self.sysid, self.compid):
+                return
+            self.autopilot_type, self.vehicle_type = msg.autopilot, msg.type
+            was_armed = self.armed
+            self.armed = bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
+            if self.armed or was_armed:
+                self.last_motion_s = now_s
+            self.last_heartbeat_s = now_s
+            return
+        if self.sysid is None or msg.get_srcSystem() != self.sysid:
+            return
+        if t == "ATTITUDE":
+            if self.time_boot_ms is not None and msg.time_boot_ms + 2000 < self.time_boot_ms:
+                self.reboots += 1
+                self.last_motion_s = now_s
+            self.time_boot_ms = msg.time_boot_ms
+            self.attitude_yaw_rad = float(msg.yaw)
+            self.attitude_time_s = now_s
+            self.yaw_rate_dps = math.degrees(msg.yawspeed)
+            if max(abs(msg.rollspeed), abs(msg.pitchspeed), abs(msg.yawspeed)) > math.radians(self.limits.max_rate_dps):
+                self.last_motion_s = now_s
+        elif t in ("RAW_IMU", "SCALED_IMU", "SCALED_IMU2"):
+            scale = 1e-3
+            rate = max(abs(msg.xgyro), abs(msg.ygyro), abs(msg.zgyro)) * scale
+            if rate > math.radians(self.limits.max_rate_dps):
+                self.last_motion_s = now_s
+        elif t == "LOCAL_POSITION_NED":
+            if math.hypot(msg.vx, msg.vy, msg.vz) > self.limits.max_speed_mps:
+                self.last_motion_s = now_s
+        elif t in ("GPS_GLOBAL_ORIGIN", "HOME_POSITION"):
+            lat = msg.latitude * 1e-7
+            if -90.0 <= lat <= 90.0 and (lat != 0.0 or msg.longitude != 0):
+                self.origin_latitude_deg = lat
+        elif t == "STATUSTEXT":
+            self.statustexts.append((now_s, msg.severity, msg.text))
+            del self.statustexts[:-50]
+        elif t == "PARAM_VALUE":
+            self.params[msg.param_id] = float(msg.param_value)
+
+    def link_alive(self, now_s: float) -> bool:
+        return self.last_heartbeat_s is not None and now_s - self.last_heartbeat_s <= self.heartbeat_timeout_s
+
+    def still_for_s(self, now_s: float) -> float:
+        """Seconds the vehicle has been disarmed and still (0 when unknown, armed or moving)."""
+        if not self.link_alive(now_s) or self.armed:
+            return 0.0
+        since = self.last_motion_s if self.last_motion_s is not None else self.first_seen_s
+        return max(0.0, now_s - since) if since is not None else 0.0
+
+    def moved_since(self, t_s: float) -> bool:
+        return self.last_motion_s is not None and self.last_motion_s >= t_s

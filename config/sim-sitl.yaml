@@ -1,0 +1,54 @@
+# The simulated turntable and sensors with a REAL MAVLink autopilot: ArduPilot/ArduSub SITL or a bench autopilot.
+# Start SITL first (e.g. `sim_vehicle.py -v ArduSub --out=tcp:...` or its default tcp:127.0.0.1:5760), set its
+# parameters with `north-finder setup-autopilot --config config/sim-sitl.yaml --apply`, reboot it, then
+# `north-finder run --config config/sim-sitl.yaml --once`. The simulated rig's clock sleeps
+# wall time too (real_time: true), so one alignment takes as long as on the real rig (about an hour here).
+# Relative paths are taken from the current directory.
+site:
+  latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
+procedure:
+  method: kalman               # ours; `paper` selects the reference paper's pipeline (with schedule: paper)
+  schedule: ordered            # 0, 180, 90, 270, 45, 225, 135, 315 deg; dwell from the Allan corner (docs/estimator.md)
+  schedule_noise:              # the gyro's Allan figures, as `north-finder allan` reads them
+    white_noise_dps_rthz: 0.0025
+    bias_instability_dps: 2.78e-4
+  laps: 60                     # at most
+  target_sigma_deg: 1.0        # stop rule: stop once the reported 1-sigma is below this
+  time_limit_s: 14400          # ... or after 4 h
+  settle_s: 1.0
+  release_coils_when_dwelling: true
+pipeline: {}                   # the paper pipeline's constants (see docs/architecture.md to override)
+accel_calibration: null        # null: the shipped Table 1 model (config/accel-table1.yaml)
+recordings_dir: north-finder-runs
+hardware: sim
+simulation:
+  real_time: true              # the simulated rig runs in wall time beside the real autopilot
+  profile: tactical-mems
+  true_heading_deg: 101.25     # lap start 11.25 deg off a cardinal direction, as in the paper
+  seed: 1
+  sample_rate_hz: 100.0
+  base_tilt_deg: [2.0, -1.5]   # the base is not level: leveling has work to do
+  sensor_mount_tilt_deg: [0.1, -0.05]
+  yaw_backlash_steps: 3
+  temperature:
+    ambient_c: 22.0
+    warmup_rise_c: 1.5
+    warmup_tau_s: 900.0
+    drift_c_per_h: 0.2
+    coil_heating_c: 2.0
+service:                       # the companion service (docs/service.md)
+  link: tcp:127.0.0.1:5760     # ArduPilot SITL's first serial port
+  component_id: 191            # MAV_COMP_ID_ONBOARD_COMPUTER; the system id is the autopilot's
+  allowed_systems: [255]       # ground stations allowed to command and set parameters
+  signing_key: null            # 64 hex digits: MAVLink 2 signing on, unsigned traffic refused
+  autopilot: ardupilot         # ardupilot (VISION_POSITION_ESTIMATE) or px4
+  mount_yaw_offset_deg: 0.0    # turntable home x axis from the vehicle x axis, clockwise
+  auto_align:
+    enabled: true              # start when disarmed and still for stationary_s and no fresh heading
+    stationary_s: 10.0
+    fresh_heading_s: 3600.0
+    on_disturbance: abort      # armed mid-run: abort or pause
+  carry:                       # sigma growth of the carried-forward heading (autopilot yaw-rate source)
+    gyro_bias_sd_dps: 0.003
+    angle_random_walk_deg_rts: 0.005
+  params_file: null            # where PARAM_SET values persist (null: not persisted)

@@ -1,0 +1,46 @@
+"""A fast simulated service for end-to-end tests: 20 Hz, 3 s dwells, the paper's 17 positions."""
+
+import yaml
+
+from companion.config import load_config
+from companion.service.runner import build_service
+from companion.shipped import shipped_config_dir
+
+
+def service_config(tmp_path, service=None, autopilot=None, procedure=None, simulation=None):
+    d = yaml.safe_load((shipped_config_dir() / "sim.yaml").read_text())
+    d["procedure"] = {"method": "kalman", "schedule": "paper", "dwell_s": 3.0, "laps": 1, "settle_s": 0.2, **(procedure or {})}
+    d["simulation"].update({"sample_rate_hz": 20.0, **(simulation or {})})
+    d["service"]["auto_align"]["enabled"] = False
+    d["service"].update(service or {})
+    d["simulated_autopilot"].update(autopilot or {})
+    d["recordings_dir"] = str(tmp_path / "runs")
+    path = tmp_path / "svc.yaml"
+    path.write_text(yaml.safe_dump(d))
+    return load_config(path)
+
+
+def bundle(tmp_path, **kw):
+    events = []
+    b = build_service(service_config(tmp_path, **kw), on_event=events.append)
+    b.events = events
+    return b
+
+
+def serve_until(b, cond, max_s=3600.0):
+    b.service.serve(until=cond, max_s=max_s)
+
+
+def after(b, t_s, action):
+    """A poller that runs action(now) once at service time t_s."""
+    s = b.service
+    t0 = s.clock.monotonic_s()
+    done = {"x": False}
+    original = s.pollers
+
+    def poll(now):
+        if not done["x"] and now - t0 >= t_s:
+            done["x"] = True
+            action(now)
+
+    s.pollers = tuple(original) + (poll,)

@@ -1,0 +1,89 @@
+"""setup-autopilot, the dialect's ids, and the injection messages for both autopilots."""
+
+import math
+import re
+from pathlib import Path
+
+import pymavlink
+import yaml
+
+from companion.cli import main
+from companion.service import dialect, injection
+from companion.shipped import shipped_config_dir
+from svc_support import after, bundle, serve_until
+
+
+def factory_config(tmp_path):
+    d = yaml.safe_load((shipped_config_dir() / "sim.yaml").read_text())
+    d["simulated_autopilot"]["params"] = "factory"
+    p = tmp_path / "factory.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def test_setup_autopilot_reads_and_only_sets_when_asked(tmp_path, capsys):
+    cfg = factory_config(tmp_path)
+    assert main(["setup-autopilot", "--config", str(cfg)]) == 3
+    out = capsys.readouterr().out
+    assert "WRONG VISO_TYPE" in out and "--apply" in out
+    assert main(["setup-autopilot", "--config", str(cfg), "--apply"]) == 0
+    out = capsys.readouterr().out
+    assert "(set to 6)" in out and "reboot the autopilot" in out
+
+
+def test_the_service_reports_wrong_autopilot_parameters(tmp_path):
+    b = bundle(tmp_path, autopilot={"params": "factory"})
+    try:
+        serve_until(b, lambda s: False, max_s=4.0)
+        assert set(b.service.autopilot_param_problems) == {"VISO_TYPE", "EK3_SRC1_YAW", "EK3_SRC2_YAW", "VISO_YAW_M_NSE"}
+        assert any("VISO_TYPE=0" in t for _, _, t in b.ground_station.texts)
+    finally:
+        b.close()
+
+
+def test_a_rebooted_autopilot_takes_our_yaw_again(tmp_path):
+    b = bundle(tmp_path)
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=1))
+        serve_until(b, lambda s: bool(s.outcomes) and s._pending_confirm is None)
+        after(b, 5.0, lambda now: b.autopilot.reboot(now))
+        serve_until(b, lambda s: False, max_s=30.0)
+        assert b.autopilot.boots == 2 and b.autopilot.ekf.aligned
+        assert abs(b.autopilot.ekf.yaw_deg - b.service.carried.heading_deg()) < 0.5
+        assert any("rebooted" in e for e in b.events)
+    finally:
+        b.close()
+
+
+def test_dialect_ids_do_not_collide_with_any_shipped_dialect():
+    d = dialect.load()
+    ours_msgs = {42910}
+    ours_cmds = {d.MAV_CMD_NORTH_FINDER_START}
+    xml_dir = Path(pymavlink.__file__).parent / "dialects" / "v20"
+    for xml in xml_dir.glob("*.xml"):
+        text = xml.read_text()
+        msgs = {int(m) for m in re.findall(r'<message id="(\d+)"', text)}
+        assert not (msgs & ours_msgs), xml.name
+        for block in re.findall(r'<enum name="MAV_CMD">(.*?)</enum>', text, re.S):
+            assert not ({int(v) for v in re.findall(r'value="(\d+)"', block)} & ours_cmds), xml.name
+    assert d.MAVLink_command_cancel_message.id == 80
+    assert d.MAVLink_north_finder_status_message.id == 42910
+
+
+def test_vision_position_estimate_content():
+    mav = dialect.load().MAVLink(None, 1, 191)
+    msg = injection.vision_position_estimate(mav, 123456, 350.0, 2.0, 3)
+    assert (msg.x, msg.y, msg.z, msg.roll, msg.pitch) == (0, 0, 0, 0, 0)
+    assert math.isclose(msg.yaw, math.radians(-10.0))
+    assert math.isclose(msg.covariance[20], math.radians(2.0) ** 2, rel_tol=1e-6)
+    assert all(c == 0 for i, c in enumerate(msg.covariance) if i != 20) and msg.reset_counter == 3 and msg.usec == 123456
+
+
+def test_px4_command_and_odometry_content():
+    mav = dialect.load().MAVLink(None, 1, 191)
+    c = injection.external_attitude_command(mav, 1, 1, 101.25, 0.8)
+    assert c.command == 620 and c.param3 == 101.25 and math.isclose(c.param7, 0.8, rel_tol=1e-6)
+    o = injection.odometry(mav, 5, 90.0, 1.0, 2)
+    assert o.frame_id == 1 and o.estimator_type == 2 and all(math.isnan(v) for v in (o.x, o.y, o.z))
+    assert math.isclose(o.q[0], math.cos(math.radians(45))) and math.isclose(o.q[3], math.sin(math.radians(45)))
+    assert math.isclose(o.pose_covariance[20], math.radians(1.0) ** 2, rel_tol=1e-6) and math.isnan(o.pose_covariance[0])

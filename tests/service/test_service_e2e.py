@@ -1,0 +1,197 @@
+"""The service end to end through real MAVLink on loopback UDP, in virtual time."""
+
+import math
+
+import pytest
+
+from companion.recording.reader import read_recording
+from companion.service import commands as cmd
+from svc_support import after, bundle, serve_until
+
+ACCEPTED, IN_PROGRESS, DENIED, TEMP_REJ, CANCELLED, FAILED = 0, 5, 2, 1, 6, 4
+
+
+def finished(s):
+    return bool(s.outcomes) and s._pending_confirm is None
+
+
+def acks(b, result=None):
+    return [m for _, m in b.ground_station.acks if result is None or m.result == result]
+
+
+@pytest.fixture
+def svc(tmp_path):
+    b = bundle(tmp_path)
+    yield b
+    b.close()
+
+
+def test_ground_station_run_to_completion_with_progress_and_acceptance(svc):
+    after(svc, 3.0, lambda now: svc.ground_station.start(laps=1))
+    serve_until(svc, finished)
+    serve_until(svc, lambda s: False, max_s=2.0)
+    out = svc.service.outcomes[-1]
+    assert out.ok and out.accepted, out
+    progress = [m.progress for m in acks(svc, IN_PROGRESS)]
+    assert len(progress) > 10 and progress[0] == 0 and max(progress) > 50 and progress == sorted(progress)
+    final = acks(svc, ACCEPTED)
+    assert len(final) == 1 and final[0].result_param2 == round(out.heading_deg * 100)
+    assert final[0].target_system == 255 and final[0].command == svc.service.mav_cmd_start
+    texts = [t for _, _, t in svc.ground_station.texts]
+    assert any(t.startswith("NF: heading") for t in texts) and "EKF3 IMU0 yaw aligned" in texts
+    assert abs(math.remainder(out.heading_deg - out.truth_heading_deg, 360)) < 5 * out.sigma_deg
+    hb = [h for h in svc.ground_station.heartbeats if h[2] == 191]
+    assert hb and all(h[1] == 1 and h[3] == 18 for h in hb)
+    assert read_recording(out.recording).meta.positions_per_lap == 17
+    st = svc.ground_station.status[-1][1]
+    assert st.state == 4 and abs(st.heading - out.heading_deg) < 0.5
+
+
+def test_cancel_mid_run(svc):
+    after(svc, 1.0, lambda now: svc.ground_station.start(laps=3))
+    after(svc, 60.0, lambda now: svc.ground_station.cancel())
+    serve_until(svc, lambda s: bool(s.outcomes))
+    serve_until(svc, lambda s: False, max_s=1.0)
+    out = svc.service.outcomes[-1]
+    assert not out.ok and "cancelled" in out.reason
+    assert acks(svc, CANCELLED)
+    assert not any(m.energised for m in (svc.rig.world.roll, svc.rig.world.pitch, svc.rig.world.yaw))
+    assert len(read_recording(out.recording).dwells()) >= 2
+    assert svc.service.clock.monotonic_s() < 95.0
+
+
+def test_second_start_is_refused_not_queued(svc):
+    after(svc, 1.0, lambda now: svc.ground_station.start(laps=1))
+    after(svc, 20.0, lambda now: svc.ground_station.start(laps=1))
+    serve_until(svc, finished)
+    serve_until(svc, lambda s: False, max_s=1.0)
+    assert len(acks(svc, TEMP_REJ)) == 1 and len(svc.service.outcomes) == 1
+
+
+def test_automatic_alignment_when_disarmed_and_still(tmp_path):
+    b = bundle(tmp_path, service={"auto_align": {"enabled": True, "stationary_s": 8.0}})
+    try:
+        serve_until(b, finished)
+        out = b.service.outcomes[-1]
+        assert out.ok and out.accepted
+        assert any("automatic" in e for e in b.events)
+        t_start = next(t for t, _, text in b.ground_station.texts if "alignment started" in text)
+        assert t_start >= 8.0
+    finally:
+        b.close()
+
+
+def test_no_automatic_alignment_while_armed(tmp_path):
+    b = bundle(tmp_path, service={"auto_align": {"enabled": True, "stationary_s": 8.0}},
+               autopilot={"events": [{"t_s": 0.0, "action": "arm"}]})
+    try:
+        serve_until(b, lambda s: False, max_s=60.0)
+        assert not b.service.outcomes and b.rig.world.yaw.motor_steps == 0
+    finally:
+        b.close()
+
+
+def test_arming_mid_run_aborts_and_the_turntable_stops(tmp_path):
+    b = bundle(tmp_path, autopilot={"events": [{"t_s": 40.0, "action": "arm"}]})
+    steps_at_arm = {}
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=2))
+        after(b, 41.5, lambda now: steps_at_arm.setdefault("yaw", b.rig.world.yaw.motor_steps))
+        serve_until(b, lambda s: bool(s.outcomes))
+        serve_until(b, lambda s: False, max_s=1.0)
+        out = b.service.outcomes[-1]
+        assert not out.ok and "armed" in out.reason
+        assert acks(b, FAILED)
+        assert b.rig.world.yaw.motor_steps == steps_at_arm["yaw"]
+        assert not b.rig.world.yaw.energised
+        assert any(sev <= 3 for _, sev, t in b.ground_station.texts if "armed" in t)
+    finally:
+        b.close()
+
+
+def test_motion_during_a_dwell_remeasures_the_position(tmp_path):
+    b = bundle(tmp_path, autopilot={"events": [{"t_s": 50.0, "action": "rotate", "value": 2.0, "duration_s": 3.0}]})
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=1))
+        serve_until(b, finished)
+        out = b.service.outcomes[-1]
+        assert out.ok
+        rec = read_recording(out.recording)
+        dwells = rec.dwells()
+        assert len(dwells) == 17
+        assert b.service.remeasured == 1
+        assert any("measuring that position again" in e for e in b.events)
+        assert any("paused: waiting for the vehicle to be still" in e for e in b.events)
+    finally:
+        b.close()
+
+
+def test_link_drop_and_reconnect_mid_run(tmp_path):
+    b = bundle(tmp_path, autopilot={"events": [{"t_s": 40.0, "action": "link_down", "duration_s": 15.0}]})
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=1))
+        serve_until(b, finished)
+        out = b.service.outcomes[-1]
+        assert out.ok and out.accepted
+        assert "autopilot heartbeat lost" in b.events and "autopilot link back" in b.events
+    finally:
+        b.close()
+
+
+def test_injection_stream_follows_the_rules(svc):
+    after(svc, 1.0, lambda now: svc.ground_station.start(laps=1))
+    serve_until(svc, finished)
+    serve_until(svc, lambda s: False, max_s=20.0)
+    vpe = svc.autopilot.log.vpe
+    out = svc.service.outcomes[-1]
+    assert len(vpe) >= 190
+    usec = [v[1] for v in vpe]
+    gaps = [(b - a) * 1e-6 for a, b in zip(usec, usec[1:])]
+    assert all(abs(g - 0.1) < 1e-3 for g in gaps)
+    for _, _, yaw, cov, reset, x, y, z in vpe:
+        assert (x, y, z) == (0.0, 0.0, 0.0) and all(math.isfinite(c) for c in cov) and reset == 1
+        assert abs(math.degrees(yaw) % 360 - out.heading_deg) < 0.5
+    first_sd = math.degrees(math.sqrt(vpe[0][3][20]))
+    last_sd = math.degrees(math.sqrt(vpe[-1][3][20]))
+    assert first_sd == pytest.approx(out.sigma_deg, rel=1e-3) and last_sd > first_sd
+    assert svc.autopilot.ekf.healthy and svc.autopilot.ekf.dropped_nan == 0
+
+
+def test_nothing_is_injected_before_a_heading_exists(svc):
+    serve_until(svc, lambda s: False, max_s=30.0)
+    assert svc.autopilot.log.vpe == [] and not svc.autopilot.ekf.aligned
+
+
+def test_a_second_alignment_resets_the_ekf_yaw(svc):
+    after(svc, 1.0, lambda now: svc.ground_station.start(laps=1))
+    serve_until(svc, finished)
+    svc.ground_station.start(laps=1)
+    serve_until(svc, lambda s: len(s.outcomes) == 2 and s._pending_confirm is None)
+    cmds = [(c, p) for _, c, p in svc.autopilot.log.commands if c == 42007]
+    assert cmds == [(42007, 2.0), (42007, 1.0)]
+    second = svc.service.outcomes[-1]
+    assert second.accepted and abs(svc.autopilot.ekf.yaw_deg - second.heading_deg) < 0.5
+    assert svc.autopilot.log.vpe[-1][4] == 2
+
+
+@pytest.mark.parametrize("params,why", [
+    ((float("nan"), 0, 0, 0), "param1"), ((0, 200.0, 0, 0), "target sigma"), ((1.5, 0, 0, 0), "laps"),
+    ((0, 0, 7, 0), "method"), ((0, 0, 0, 5.0), "time limit"), ((0, 0, 0, 0, 1.0), "reserved"), ((0, 0, 0, float("inf")), "param4"),
+])
+def test_bad_start_parameters_are_denied_with_a_reason(svc, params, why):
+    after(svc, 1.0, lambda now: svc.ground_station.start(*params))
+    serve_until(svc, lambda s: False, max_s=4.0)
+    assert acks(svc, DENIED) and not svc.service.outcomes
+    assert any(why in e for e in svc.events)
+
+
+def test_unknown_command_is_unsupported(svc):
+    after(svc, 1.0, lambda now: svc.ground_station.start(command=31010))
+    serve_until(svc, lambda s: False, max_s=3.0)
+    assert [m.result for m in acks(svc)] == [cmd.MAV_RESULT_UNSUPPORTED]
+
+
+def test_command_for_another_system_is_ignored(svc):
+    after(svc, 1.0, lambda now: svc.ground_station.start(laps=1, target_system=7))
+    serve_until(svc, lambda s: False, max_s=3.0)
+    assert acks(svc) == [] and not svc.service.running
