@@ -51,7 +51,14 @@ def generate(out_dir: Path | None = None) -> Path:
     target = target_dir / f"{DIALECT}.py"
     if target.exists():
         return target
-    target_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        target_dir.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        target_dir = Path(tempfile.gettempdir()) / f"north-finder-mavlink-{os.getuid()}" / key
+        target = target_dir / f"{DIALECT}.py"
+        if target.exists():
+            return target
+        target_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="nf-mavgen-") as tmp:
         tmp_path = Path(tmp)
         for xml in _pymavlink_xml_dir().glob("*.xml"):
