@@ -100,6 +100,23 @@ def evaluate(profile: str, runs: int, hours: float, processes: int, pool) -> dic
     return res
 
 
+def calibration(z: np.ndarray, replicates: int = 2000, seed: int = 7) -> tuple[float, float, float, float]:
+    """sd of error/sigma pooled over runs x laps, its 95 % interval from resampling whole runs (laps of one
+    run are correlated, so runs are the independent units), and the 95 % interval coverage."""
+    finite = np.isfinite(z)
+    pooled = z[finite]
+    if pooled.size == 0:
+        return float("nan"), float("nan"), float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    sds = np.empty(replicates)
+    for b in range(replicates):
+        pick = rng.integers(0, z.shape[0], z.shape[0])
+        zb = z[pick][finite[pick]]
+        sds[b] = np.std(zb) if zb.size else np.nan
+    lo, hi = np.nanpercentile(sds, [2.5, 97.5])
+    return float(np.std(pooled)), float(lo), float(hi), float(np.mean(np.abs(pooled) < 1.96))
+
+
 def summarise(r: dict) -> list[str]:
     lap_p, lap_o = r["lap_s"]
     configs = [("A paper pipeline, paper schedule", "A", lap_p, "bound_paper"),
@@ -129,8 +146,9 @@ def summarise(r: dict) -> list[str]:
         fb_o = r["bound_ordered"][0][ko - 1] if 1 <= ko <= r["bound_ordered"][0].size else np.nan
         wb = r["bound_paper"][1][kp - 1] if 1 <= kp <= r["bound_paper"][1].size else np.nan
         lines.append(f"| {h:g} | " + " | ".join(cells) + f" | {fb_p:.2f} | {fb_o:.2f} | {wb:.2f} |")
-    lines += ["", "| | time to 1 deg RMS (h) | time to 3 deg RMS (h) | efficiency at the end (bound var / MSE) | efficiency at 1 h | sd(error/sigma) | 95 % coverage |",
-              "|---|---:|---:|---:|---:|---:|---:|"]
+    lines += ["", "| | time to 1 deg RMS (h) | time to 3 deg RMS (h) | efficiency at the end (bound var / MSE) | efficiency at 1 h "
+              "| sd(error/sigma), laps >= 3 [95 % CI over runs] | 95 % coverage, laps >= 3 | sd(error/sigma) at 1 h | sd(error/sigma) at the end |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, key, lap_s, bkey in configs:
         b = r[bkey][0]
         n = min(b.size, rms[key].size)
@@ -139,11 +157,13 @@ def summarise(r: dict) -> list[str]:
         eff_1h = b[k1 - 1] ** 2 / rms[key][k1 - 1] ** 2
         t1, t3 = first_time_below(rms[key], lap_s, 1.0), first_time_below(rms[key], lap_s, 3.0)
         if r[key][1] is not None:
-            z = (r[key][0] / r[key][1])[:, 2:]
-            z = z[np.isfinite(z)]
-            cal = f"{np.std(z):.2f} | {np.mean(np.abs(z) < 1.96):.2f}"
+            zall = r[key][0] / r[key][1]
+            sd, lo, hi, cov = calibration(zall[:, 2:])
+            sd1 = calibration(zall[:, k1 - 1:k1])[0]
+            sde = calibration(zall[:, n - 1:n])[0]
+            cal = f"{sd:.2f} [{lo:.2f}, {hi:.2f}] | {cov:.2f} | {sd1:.2f} | {sde:.2f}"
         else:
-            cal = "-- | --"
+            cal = "-- | -- | -- | --"
         fmt = lambda t: "not reached" if t is None else f"{t:.2f}"
         lines.append(f"| {name} | {fmt(t1)} | {fmt(t3)} | {eff_end:.2f} | {eff_1h:.2f} | {cal} |")
     return lines + [""]

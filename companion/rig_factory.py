@@ -30,8 +30,19 @@ class ConfiguredRig:
             self.hardware.close()
 
 
-def open_configured_rig(config: ServiceConfig, profile: str | None = None) -> ConfiguredRig:
-    """Open the rig; `profile` overrides simulation.profile (sim and emulated only)."""
+def _restore(world, indices) -> None:
+    """A simulated rig reborn after a crash: its stages stay where the real ones would have stayed."""
+    if indices is None:
+        return
+    for motor, idx in zip((world.roll, world.pitch, world.yaw), indices):
+        motor.motor_steps = int(idx)
+        motor.output_steps = float(idx)
+
+
+def open_configured_rig(config: ServiceConfig, profile: str | None = None, restore_indices: tuple[int, int, int] | None = None) -> ConfiguredRig:
+    """Open the rig; `profile` overrides simulation.profile (sim and emulated only). restore_indices (roll,
+    pitch, yaw steps) put a simulated rig's stages where a resumed run's journal says they are (a real
+    turntable simply stayed there)."""
     pr = config.procedure
     scenario = config.simulation
     if scenario is not None and profile:
@@ -43,6 +54,7 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None) -> Co
         from sim.rig import build_sim_rig, sim_sensors
 
         rig = build_sim_rig(scenario, pr.release_coils_when_dwelling, pr.settle_s)
+        _restore(rig.world, restore_indices)
         return ConfiguredRig("sim", rig.clock, rig.imu, rig.turntable, sim_sensors(scenario, rig.world.profile),
                              rig.world.sensor_heading_deg, world=rig.world)
     if config.hardware == "emulated":
@@ -50,6 +62,7 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None) -> Co
         from sim.rig import sim_sensors
 
         em = build_emulated_rig(scenario, config.rig)
+        _restore(em.world, restore_indices)
         clock = em.world.clock
         sensors = {**config.rig.sensors_metadata(), **sim_sensors(scenario, em.world.profile), "emulated_registers": True}
         return ConfiguredRig("emulated", clock, em.rig.imu, em.rig.turntable(clock, pr.release_coils_when_dwelling, pr.settle_s), sensors,

@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from companion.exceptions import SensorError
+from companion.exceptions import SensorError, TurntableError
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.dwell import Dwell
 from companion.procedure.closure import LapClosure, lap_closure
@@ -87,27 +87,38 @@ def record_laps(
     max_remeasure: int = 5,
     on_closure: Callable[[LapClosure], None] | None = None,
     accel_model: AccelTemperatureModel | None = None,
+    first_position: int = 0,
+    level_indices: tuple[int, int] | None = None,
+    after_position: Callable[[int, int, object], None] | None = None,
+    fail_on_slip: bool = False,
 ) -> int:
-    """Record up to `laps` laps of `schedule`; stop_after_lap(laps_done) returning True ends the run early.
-    Returns the number of positions written.
+    """Record laps first_lap .. laps-1 of `schedule` (a resumed run starts at first_lap, first_position);
+    stop_after_lap(laps_done) returning True ends the run early. Returns the number of positions written.
 
     A SensorError while dwelling fails that position only: it is written as missing with the error as
     its reason and the run goes on. max_failed_in_a_row failures in a row (a sensor that is gone, not a
     glitch) end the run with a SensorError; everything recorded so far stays on disk. A dwell the
     Imu reports as disturbed (DwellDisturbed: the vehicle moved) is measured again, up to max_remeasure
-    times, then written as missing.
+    times, then written as missing. after_position(lap, position, block) runs once a position is
+    durably written (the run journal).
 
-    When the schedule closes its lap (last yaw 360 deg, the paper's position 16) and on_closure and
-    accel_model are given, each lap's closure check (closure.py) is reported through on_closure."""
+    Slipped stages (accel_model given): when the schedule closes its lap (last yaw 360 deg, the paper's
+    position 16) each lap's closure check (closure.py) goes to on_closure; and for every schedule the
+    tilt at each lap's position 0 is compared with the last lap start at the same tilt offset. With
+    fail_on_slip a failed check ends the run with a TurntableError naming the lap."""
     n_samples = int(round(schedule.dwell_s * imu.sample_rate_hz))
     written = 0
     failed_in_a_row = 0
-    level = (turntable.roll_index, turntable.pitch_index)
-    closes = schedule.yaw_deg[-1] == 360.0 and schedule.yaw_deg[0] == 0.0 and on_closure is not None and accel_model is not None
-    for lap in range(first_lap, first_lap + laps):
-        _set_tilt(turntable, level, schedule.tilt_steps_for_lap(lap))
+    level = level_indices if level_indices is not None else (turntable.roll_index, turntable.pitch_index)
+    closes = schedule.yaw_deg[-1] == 360.0 and schedule.yaw_deg[0] == 0.0 and accel_model is not None
+    lap_starts: dict[tuple[int, int], object] = {}
+    for lap in range(first_lap, laps):
+        offset = schedule.tilt_steps_for_lap(lap)
+        _set_tilt(turntable, level, offset)
         first_block = None
-        for position, yaw in enumerate(schedule.yaw_deg):
+        start = first_position if lap == first_lap else 0
+        for position in range(start, schedule.positions_per_lap):
+            yaw = schedule.yaw_deg[position]
             turntable.move_yaw_to(yaw)
             try:
                 block = acquire_still(imu, n_samples, max_remeasure)
@@ -121,15 +132,30 @@ def record_laps(
             failed_in_a_row = 0
             writer.write_dwell(lap, position, yaw, block.t_s - t_origin_s, block.gyro_dps, block.accel_mps2, block.temp_c)
             written += 1
-            if closes and position == 0:
+            if after_position is not None:
+                after_position(lap, position, block)
+            if accel_model is not None and position == 0:
                 first_block = block
+                previous = lap_starts.get(offset)
+                lap_starts[offset] = block
+                if previous is not None:
+                    check = lap_closure(lap, None, None, previous.accel_mps2, previous.temp_c,
+                                        block.accel_mps2, block.temp_c, accel_model)
+                    if not check.ok and fail_on_slip:
+                        turntable.release_all()
+                        raise TurntableError(f"lap {lap}: tilt at yaw 0 changed {check.tilt_change_deg:.2f} deg since the last lap with the same tilt: a roll or pitch stage slipped")
             if closes and position == schedule.positions_per_lap - 1 and first_block is not None:
-                on_closure(lap_closure(lap, turntable.yaw_index, turntable.yaw.steps_per_rev, first_block.accel_mps2, first_block.temp_c,
-                                       block.accel_mps2, block.temp_c, accel_model))
+                check = lap_closure(lap, turntable.yaw_index, turntable.yaw.steps_per_rev, first_block.accel_mps2, first_block.temp_c,
+                                    block.accel_mps2, block.temp_c, accel_model)
+                if on_closure is not None:
+                    on_closure(check)
+                if not check.ok and fail_on_slip:
+                    turntable.release_all()
+                    raise TurntableError(f"lap {lap} did not close: tilt changed {check.tilt_change_deg:.2f} deg between positions 0 and 16: a stage slipped")
             if on_position is not None:
-                on_position(Progress(lap - first_lap, position, laps, schedule.positions_per_lap))
+                on_position(Progress(lap, position, laps, schedule.positions_per_lap))
         turntable.move_yaw_to(0.0)
-        if stop_after_lap is not None and stop_after_lap(lap - first_lap + 1):
+        if stop_after_lap is not None and stop_after_lap(lap + 1):
             break
     _set_tilt(turntable, level, (0, 0))
     return written

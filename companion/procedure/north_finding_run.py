@@ -20,6 +20,19 @@ from companion.recording.writer import RecordingWriter
 
 
 @dataclass(frozen=True)
+class ResumePoint:
+    """Where a cut-short run goes on: the next (lap, position), the leveled roll/pitch indices, the
+    recording time of its last sample and the time that has passed since (s)."""
+
+    lap: int
+    position: int
+    level_indices: tuple[int, int]
+    last_t_s: float
+    gap_s: float
+    leveling: LevelingResult
+
+
+@dataclass(frozen=True)
 class AcquisitionRun:
     directory: Path
     leveling: LevelingResult
@@ -45,9 +58,24 @@ def run_acquisition(
     compress: bool = False,
     stop_after_lap: Callable[[int], bool] | None = None,
     collector=None,
+    resume: ResumePoint | None = None,
+    after_position=None,
+    fail_on_slip: bool = False,
 ) -> AcquisitionRun:
-    """Level, go home, record. `collector` (e.g. a DwellCollector) also receives every dwell written."""
+    """Level, go home, record. `collector` (e.g. a DwellCollector) also receives every dwell written.
+    With `resume`, continue the recording in out_dir from the resume point instead (no leveling: the
+    caller has checked that the turntable is where the journal says)."""
     started = clock.monotonic_s()
+    if resume is not None:
+        writer = RecordingWriter.reopen(out_dir)
+        t_origin = clock.monotonic_s() - (resume.last_t_s + resume.gap_s)
+        with writer:
+            sink = writer if collector is None else TeeWriter(writer, collector)
+            closures: list[LapClosure] = []
+            written = record_laps(turntable, imu, schedule, laps, sink, t_origin, on_position, first_lap=resume.lap, stop_after_lap=stop_after_lap,
+                                  on_closure=closures.append, accel_model=accel_model, first_position=resume.position,
+                                  level_indices=resume.level_indices, after_position=after_position, fail_on_slip=fail_on_slip)
+        return AcquisitionRun(Path(out_dir), resume.leveling, written, started, clock.monotonic_s(), tuple(closures))
     leveling = level_turntable(turntable, imu, accel_model)
     turntable.move_yaw_to(0.0)
     meta = RecordingMeta(
@@ -65,5 +93,5 @@ def run_acquisition(
         sink = writer if collector is None else TeeWriter(writer, collector)
         closures: list[LapClosure] = []
         written = record_laps(turntable, imu, schedule, laps, sink, t_origin, on_position, stop_after_lap=stop_after_lap,
-                              on_closure=closures.append, accel_model=accel_model)
+                              on_closure=closures.append, accel_model=accel_model, after_position=after_position, fail_on_slip=fail_on_slip)
     return AcquisitionRun(Path(out_dir), leveling, written, started, clock.monotonic_s(), tuple(closures))

@@ -6,6 +6,7 @@ A crash or power cut loses at most the position being written; the reader drops 
 import gzip
 import json
 import os
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +60,56 @@ class RecordingWriter:
         self._keys.add((lap, position))
         self._last_t = float(t[-1])
         self.rows_written += n
+
+    @classmethod
+    def reopen(cls, directory) -> "RecordingWriter":
+        """Continue an existing recording (a resumed run): cut it back to its last complete position (a
+        crash can leave a partial line or a partial position), then append. Positions already written
+        are refused again."""
+        from companion.recording.reader import read_recording
+
+        directory = Path(directory)
+        rec = read_recording(directory)
+        keep = rec.n_samples + 1
+        self = cls.__new__(cls)
+        self.directory = directory
+        self.meta = rec.meta
+        gz = (directory / SAMPLES_FILE_GZ).exists()
+        path = directory / (SAMPLES_FILE_GZ if gz else SAMPLES_FILE)
+        if gz:
+            with gzip.open(path, "rb") as f:
+                try:
+                    data = f.read()
+                except (EOFError, OSError, zlib.error):
+                    data = b""
+            kept = b"".join(data.splitlines(keepends=True)[:keep])
+            tmp = path.with_name(path.name + ".resume")
+            with open(tmp, "wb") as raw:
+                with gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) as z:
+                    z.write(kept)
+                raw.flush()
+                os.fsync(raw.fileno())
+            os.replace(tmp, path)
+            self._raw = open(path, "ab")
+            self._out = gzip.GzipFile(fileobj=self._raw, mode="wb", mtime=0)
+        else:
+            data = path.read_bytes()
+            offset = 0
+            for _ in range(keep):
+                nl = data.find(b"\n", offset)
+                if nl < 0:
+                    break
+                offset = nl + 1
+            with open(path, "r+b") as f:
+                f.truncate(offset)
+                os.fsync(f.fileno())
+            self._raw = open(path, "ab")
+            self._out = self._raw
+        fsync_directory(directory)
+        self._keys = {(d.lap, d.position) for d in rec.dwells()}
+        self._last_t = float(rec.t_s[-1]) if rec.n_samples else -np.inf
+        self.rows_written = rec.n_samples
+        return self
 
     def write_missing(self, lap: int, position: int, yaw_deg: float, reason: str) -> None:
         """Record durably that a scheduled position has no samples, and why (one JSON line in

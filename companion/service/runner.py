@@ -49,7 +49,14 @@ def params_from_config(config) -> ServiceParams:
 
 def build_service(config, profile: str | None = None, laps: int | None = None, on_event=None, with_ground_station: bool = True) -> ServiceBundle:
     sv = config.service
-    rig = open_configured_rig(config, profile)
+    from companion.recording.journal import latest_running
+
+    cut_short = latest_running(config.recordings_dir)
+    restore = None
+    if cut_short is not None:
+        e = cut_short[1]
+        restore = (e.roll_index, e.pitch_index, e.yaw_index)
+    rig = open_configured_rig(config, profile, restore)
     params = params_from_config(config)
     if laps is not None:
         from dataclasses import replace
@@ -63,6 +70,8 @@ def build_service(config, profile: str | None = None, laps: int | None = None, o
         raise
     service = NorthFinderService(config, sv, params, link, rig.clock, rig, load_accel_calibration(config.accel_calibration),
                                  config.recordings_dir, pollers, on_event)
+    if cut_short is not None:
+        service.offer_resume(*cut_short)
     return ServiceBundle(service, rig, link, autopilot, gcs)
 
 

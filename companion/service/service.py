@@ -33,6 +33,8 @@ from companion.methods import estimate_heading
 from companion.northfinding.circular import wrap_180, wrap_360
 from companion.northfinding.heading_carry import CarriedHeading
 from companion.procedure.acquisition import DwellCollector
+from companion.procedure.leveling import tilt_deg
+from companion.recording.journal import JournalEntry, update_journal
 from companion.procedure.north_finding_run import run_acquisition
 from companion.procedure.stop_rule import StopRule
 from companion.procedure.turntable import Turntable
@@ -117,6 +119,10 @@ class NorthFinderService:
         self._pending_confirm: dict | None = None
         self._reboot_handled = 0
         self.remeasured = 0
+        self.resumable = None
+        self.journal = None
+        self._journal_out = None
+        self._new_journal = None
         self._autopilot_found = False
         self.autopilot_param_problems: dict[str, float] = {}
         self._last_end_s = 0.0
@@ -449,6 +455,7 @@ class NorthFinderService:
     def _permit_motion(self) -> None:
         self.poll()
         self._wait(self._may_move, "waiting for the vehicle to be disarmed, still and heard")
+        self._before_move()
 
     def _wait_still(self) -> None:
         self._wait(lambda now: not self.vehicle.armed and (not self.vehicle.link_alive(now) or self.vehicle.still_for_s(now) >= 2.0),
@@ -473,18 +480,19 @@ class NorthFinderService:
             return False
         return self.vehicle.still_for_s(now) >= self.params.stationary_s and self._latitude() is not None
 
-    def run_alignment(self, request: cmd.StartRequest) -> AlignmentOutcome:
+    def run_alignment(self, request: cmd.StartRequest, resume=None) -> AlignmentOutcome:
         self.running, self.cancel_requested, self.progress, self.laps_done = True, False, 0, 0
-        self.pending_start = None
+        if resume is None:
+            self.pending_start = None
         try:
-            outcome = self._align(request)
+            outcome = self._align(request, resume)
         finally:
             self.running = False
             self._last_end_s = self.clock.monotonic_s()
         self.outcomes.append(outcome)
         return outcome
 
-    def _align(self, request: cmd.StartRequest) -> AlignmentOutcome:
+    def _align(self, request: cmd.StartRequest, resume=None) -> AlignmentOutcome:
         p = self.params
         pr = self.config.procedure
         latitude = self._latitude()
@@ -495,9 +503,48 @@ class NorthFinderService:
         schedule = pr.schedule
         if method == "paper" and schedule.name != "paper":
             return self._failed(f"method paper needs the paper schedule, config has {schedule.name}", None, cmd.MAV_RESULT_DENIED)
-        out = _new_run_dir(self.recordings_dir)
-        self.statustext(MAV_SEVERITY_NOTICE, f"NF: alignment started ({method}, {request.source})")
         collector = DwellCollector()
+        if resume is not None:
+            out, point = resume
+            from companion.recording.reader import read_recording
+
+            collector.dwells.extend(read_recording(out).dwells())
+            self.statustext(MAV_SEVERITY_NOTICE, f"NF: run resumed at lap {point.lap} position {point.position}")
+        else:
+            out = _new_run_dir(self.recordings_dir)
+            point = None
+            self.statustext(MAV_SEVERITY_NOTICE, f"NF: alignment started ({method}, {request.source})")
+        run_start_s = self.clock.monotonic_s()
+        base_acquisition_s = self.journal.acquisition_s if resume is not None else 0.0
+        self._journal_out = out
+        if resume is None:
+            self.journal = None
+
+        def new_journal():
+            tt = self.turntable
+            return JournalEntry(
+                state="running", laps=laps, method=method, target_sigma_deg=target, time_limit_s=limit, source=request.source,
+                schedule_name=schedule.name, yaw_deg=schedule.yaw_deg, dwell_s=schedule.dwell_s, next_lap=0, next_position=0,
+                positions_done=0, yaw_index=tt.yaw_index, roll_index=tt.roll_index, pitch_index=tt.pitch_index,
+                level_roll_index=tt.roll_index, level_pitch_index=tt.pitch_index, last_tilt_deg=None, autopilot_yaw_deg=None,
+                last_t_s=0.0, acquisition_s=0.0, updated_wall_s=time.time())
+
+        self._new_journal = new_journal
+
+        def after_position(lap, position, block):
+            tt = self.turntable
+            off = schedule.tilt_steps_for_lap(lap)
+            nxt = (lap, position + 1) if position + 1 < schedule.positions_per_lap else (lap + 1, 0)
+            roll, pitch, _ = tilt_deg(block.accel_mps2, block.temp_c, self.accel_model)
+            ap_yaw = None if self.vehicle.attitude_yaw_rad is None else math.degrees(self.vehicle.attitude_yaw_rad) % 360.0
+            self._journal_write(next_lap=nxt[0], next_position=nxt[1], positions_done=len(collector.dwells), yaw_index=tt.yaw_index,
+                                roll_index=tt.roll_index, pitch_index=tt.pitch_index, level_roll_index=tt.roll_index - off[0],
+                                level_pitch_index=tt.pitch_index - off[1], last_tilt_deg=(roll, pitch), autopilot_yaw_deg=ap_yaw,
+                                last_t_s=float(collector.dwells[-1].t_s[-1]),
+                                acquisition_s=base_acquisition_s + self.clock.monotonic_s() - run_start_s, moving=False,
+                                tilt_indices=(tt.roll_index, tt.pitch_index, tt.yaw_index))
+
+
         sensors = self.rig.sensors
         total_positions = laps * schedule.positions_per_lap
 
@@ -514,26 +561,36 @@ class NorthFinderService:
                 self.statustext(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg")
 
         stop = StopRule(method, latitude, self.accel_model, collector, self.clock, laps, target, limit, decided, sensors=sensors)
-        self.set_state("leveling")
+        stop.started_s -= base_acquisition_s
+        self.set_state("acquiring" if point is not None else "leveling")
         try:
-            self._home()
+            if point is None:
+                self._home()
             run = run_acquisition(
-                self.turntable, _StateImu(self.imu, self, int(round(schedule.dwell_s * self.imu.sample_rate_hz))), self.clock, self.accel_model, schedule, laps, out,
+                self.turntable, _StateImu(self.imu, self, int(round(schedule.dwell_s * self.imu.sample_rate_hz))), self.clock,
+                self.accel_model, schedule, laps, out,
                 latitude_deg=latitude, sensors=sensors, notes=f"north-finder service, {request.source}",
                 truth_heading_deg=self.rig.truth_heading_deg, on_position=on_position, stop_after_lap=stop, collector=collector,
+                resume=point, after_position=after_position, fail_on_slip=True,
             )
         except RunAborted as exc:
             self._note_actual_position()
             self.turntable.release_all()
+            self._close_journal(out, "failed", str(exc))
             result = cmd.MAV_RESULT_CANCELLED if self.cancel_requested else cmd.MAV_RESULT_FAILED
             return self._failed(f"aborted: {exc}", out, result)
         except NorthFinderError as exc:
             self._note_actual_position()
             self.turntable.release_all()
+            self._close_journal(out, "failed", str(exc))
             return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
+        self._close_journal(out, "done", stop.last.reason if stop.last else "")
         self.tilt_deg = (run.leveling.roll_deg, run.leveling.pitch_deg)
         try:
-            result = estimate_heading(method, collector.dwells, latitude, self.accel_model, self.config.pipeline, sensors=sensors)
+            from companion.recording.reader import read_recording
+
+            recorded = read_recording(out)
+            result = estimate_heading(method, recorded.dwells(), latitude, self.accel_model, self.config.pipeline, sensors=recorded.meta.sensors)
         except MethodInputError as exc:
             return self._failed(f"no estimate: {exc}", out, cmd.MAV_RESULT_FAILED)
         if result.sigma_deg is None or not math.isfinite(result.heading_deg):
@@ -560,6 +617,88 @@ class NorthFinderService:
             t = read_recording(out).meta.truth_heading_deg
             truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
         return AlignmentOutcome(True, vehicle_heading, result.sigma_deg, result, stop.last.reason if stop.last else "", out, truth_heading_deg=truth)
+
+    def _close_journal(self, out, state: str, reason: str) -> None:
+        self._journal_write(state=state, reason=reason)
+        self._journal_out = None
+
+    def _journal_write(self, **changes) -> None:
+        if self.journal is not None and self._journal_out is not None:
+            self.journal = update_journal(self._journal_out, self.journal, **changes)
+
+    def _at_dwell_start(self) -> None:
+        """Before each dwell: the turntable is still and where its indices say (the journal's resumable point)."""
+        if self._journal_out is None:
+            return
+        if self.journal is None:
+            self.journal = self._new_journal()
+        tt = self.turntable
+        self._journal_write(yaw_index=tt.yaw_index, roll_index=tt.roll_index, pitch_index=tt.pitch_index, moving=False)
+
+    def _before_move(self) -> None:
+        if self.journal is not None and self._journal_out is not None and not self.journal.moving:
+            self._journal_write(moving=True)
+
+    # ---- resuming a run cut short --------------------------------------------------------------
+    def offer_resume(self, directory: Path, entry: JournalEntry) -> None:
+        """A run cut short by a crash or a power cut: resumed once the vehicle is heard, disarmed and
+        still, if the gap and the vehicle's attitude allow; else abandoned (its recording kept)."""
+        self.resumable = (Path(directory), entry)
+        self._event(f"run cut short found: {directory} (next lap {entry.next_lap} position {entry.next_position})")
+
+    def _try_resume(self) -> None:
+        directory, e = self.resumable
+        self.resumable = None
+        gap = time.time() - e.updated_wall_s
+        why = ""
+        if not 0.0 <= gap <= self.settings.resume_max_gap_s:
+            why = f"{gap:.0f} s since its last position (limit {self.settings.resume_max_gap_s:g} s)"
+        elif e.schedule_name != self.config.procedure.schedule.name or tuple(e.yaw_deg) != self.config.procedure.schedule.yaw_deg \
+                or abs(e.dwell_s - self.config.procedure.schedule.dwell_s) > 1e-9:
+            why = "the configured schedule changed"
+        elif e.moving:
+            why = "it was cut short while the turntable moved, so the stages' open-loop position is unknown"
+        elif e.autopilot_yaw_deg is not None and self.vehicle.attitude_yaw_rad is not None and \
+                abs(wrap_180(math.degrees(self.vehicle.attitude_yaw_rad) - e.autopilot_yaw_deg)) > self.settings.resume_yaw_tolerance_deg:
+            why = f"the autopilot's yaw changed by more than {self.settings.resume_yaw_tolerance_deg:g} deg"
+        if not why:
+            tt = self.turntable
+            tt.yaw_index, tt.roll_index, tt.pitch_index = e.yaw_index, e.roll_index, e.pitch_index
+            roll_g, pitch_g, yaw_g = self._guards
+            roll_g.position_steps, pitch_g.position_steps, yaw_g.position_steps = e.roll_index, e.pitch_index, e.yaw_index
+            if e.tilt_indices is not None:
+                tr, tp, ty = e.tilt_indices
+                tt.step_roll(tr - tt.roll_index)
+                tt.step_pitch(tp - tt.pitch_index)
+                tt.move_yaw_to(360.0 * ty / tt.yaw.steps_per_rev)
+            block = self.rig.imu.acquire(max(1, int(round(self.rig.imu.sample_rate_hz))))
+            roll, pitch, _ = tilt_deg(block.accel_mps2, block.temp_c, self.accel_model)
+            if e.last_tilt_deg is None or math.hypot(roll - e.last_tilt_deg[0], pitch - e.last_tilt_deg[1]) > self.settings.resume_tilt_tolerance_deg:
+                why = f"tilt now ({roll:.2f}, {pitch:.2f}) deg, at the last position {e.last_tilt_deg}: the vehicle or a stage moved"
+        if why:
+            update_journal(directory, e, state="abandoned", reason=why)
+            self._event(f"not resuming {directory.name}: {why}; its recording is kept")
+            self.statustext(MAV_SEVERITY_WARNING, "NF: cut-short run not resumed")
+            return
+        from companion.procedure.leveling import LevelingResult
+        from companion.procedure.north_finding_run import ResumePoint
+        from companion.recording.reader import read_recording
+
+        rec = read_recording(directory)
+        dwells = rec.dwells()
+        if dwells:
+            last = dwells[-1]
+            n = len(self.config.procedure.schedule.yaw_deg)
+            nxt = (last.lap, last.position + 1) if last.position + 1 < n else (last.lap + 1, 0)
+            last_t = float(last.t_s[-1])
+        else:
+            nxt, last_t = (0, 0), 0.0
+        self.journal = replace(e, next_lap=nxt[0], next_position=nxt[1], last_t_s=last_t)
+        point = ResumePoint(nxt[0], nxt[1], (e.level_roll_index, e.level_pitch_index), last_t, gap,
+                            LevelingResult(e.last_tilt_deg[0], e.last_tilt_deg[1], 0, 0, 0))
+        self._event(f"resuming {directory.name} after {gap:.1f} s at lap {e.next_lap} position {e.next_position}")
+        self.requester = None
+        self.run_alignment(cmd.StartRequest(e.laps, e.target_sigma_deg, e.method, e.time_limit_s, f"{e.source} (resumed)"), (directory, point))
 
     def _failed(self, reason: str, out, result: int) -> AlignmentOutcome:
         self.set_state("failed")
@@ -590,7 +729,9 @@ class NorthFinderService:
         t0 = self.clock.monotonic_s()
         while True:
             self.poll()
-            if self.pending_start is not None:
+            if self.resumable is not None and self._may_move(self.clock.monotonic_s()):
+                self._try_resume()
+            elif self.pending_start is not None:
                 self.run_alignment(self.pending_start)
             elif self.auto_start_due():
                 self.requester = None
@@ -613,8 +754,10 @@ class _StateImu:
 
     def acquire(self, n_samples: int):
         self._service.imu_before()
-        if self._service.state == "leveling" and n_samples == self._dwell_samples:
-            self._service.set_state("acquiring")
+        if n_samples == self._dwell_samples:
+            if self._service.state == "leveling":
+                self._service.set_state("acquiring")
+            self._service._at_dwell_start()
         return self._imu.acquire(n_samples)
 
 

@@ -39,6 +39,9 @@ class ServiceSettings:
     params_file: Path | None
     inject: bool
     exit_after_alignment: bool
+    resume_max_gap_s: float = 1800.0
+    resume_tilt_tolerance_deg: float = 0.2
+    resume_yaw_tolerance_deg: float = 2.0
 
 
 def _key(f: Fields) -> bytes | None:
@@ -57,6 +60,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
     allowed = f.raw("allowed_systems", [255])
     if not isinstance(allowed, list) or not allowed or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 255 for x in allowed):
         raise f.error("allowed_systems", f"must be a non-empty list of system ids 1..255, got {allowed!r}")
+    rs = f.section("resume", {})
     aa = f.section("auto_align", {})
     still = f.section("stillness", {})
     carry = f.section("carry", {})
@@ -88,8 +92,11 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
         params_file=Path(params_file) if params_file else None,
         inject=f.boolean("inject", True),
         exit_after_alignment=f.boolean("exit_after_alignment", link == "sim"),
+        resume_max_gap_s=rs.number("max_gap_s", 1800.0, min_value=0.0),
+        resume_tilt_tolerance_deg=rs.number("tilt_tolerance_deg", 0.2, positive=True),
+        resume_yaw_tolerance_deg=rs.number("yaw_tolerance_deg", 2.0, positive=True),
     )
-    for sec in (aa, still, carry, confirm):
+    for sec in (aa, still, carry, confirm, rs):
         sec.reject_unknown()
     f.reject_unknown()
     return settings

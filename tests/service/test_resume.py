@@ -1,0 +1,83 @@
+"""A run cut short by SIGKILL at random points resumes from its journal: every completed position survives,
+the final heading is what the estimator gives on the final recording, and the recording reads."""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from companion.calibration_file import load_accel_calibration
+from companion.methods import estimate_heading
+from companion.recording.journal import read_journal
+from companion.recording.reader import read_recording
+from companion.shipped import shipped_config_dir
+
+RUN = "import sys; from companion.cli import main; sys.exit(main(['run', '--config', sys.argv[1], '--json']))"
+
+
+def config(tmp_path):
+    d = yaml.safe_load((shipped_config_dir() / "sim.yaml").read_text())
+    d["procedure"] = {"method": "kalman", "schedule": "paper", "dwell_s": 3.0, "laps": 2, "settle_s": 0.2}
+    d["simulation"]["sample_rate_hz"] = 20.0
+    d["service"]["auto_align"] = {"enabled": True, "stationary_s": 5.0}
+    d["recordings_dir"] = str(tmp_path / "runs")
+    p = tmp_path / "svc.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def positions_done(root):
+    best = 0
+    for j in root.glob("run-*/journal.json"):
+        try:
+            best = max(best, json.loads(j.read_text())["positions_done"])
+        except (ValueError, KeyError, OSError):
+            pass
+    return best
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
+    cfg = config(tmp_path)
+    root = tmp_path / "runs"
+    kill_after = random.Random(seed).randint(2, 30)
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    proc = subprocess.Popen([sys.executable, "-c", RUN, str(cfg)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    deadline = time.time() + 60
+    while positions_done(root) < kill_after and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.01)
+    time.sleep(random.Random(seed).uniform(0.0, 0.05))
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    (run_dir,) = list(root.glob("run-*"))
+    before = read_recording(run_dir).dwells()
+    assert len(before) >= kill_after
+    done = subprocess.run([sys.executable, "-c", RUN, str(cfg)], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    events = " ".join(out["events"])
+    rec = read_recording(run_dir)
+    after = rec.dwells()
+    for a, b in zip(before, after):
+        assert (a.lap, a.position) == (b.lap, b.position)
+        np.testing.assert_array_equal(a.gyro_dps, b.gyro_dps)
+        np.testing.assert_array_equal(a.t_s, b.t_s)
+    keys = [(d.lap, d.position) for d in after]
+    assert len(keys) == len(set(keys))
+    if "resuming" in events:
+        assert out["recording"] == str(run_dir)
+        assert read_journal(run_dir).state == "done" and len(after) == 34
+        assert np.all(np.diff(rec.t_s) > 0)
+        again = estimate_heading("kalman", after, rec.meta.latitude_deg, load_accel_calibration(), sensors=rec.meta.sensors)
+        assert again.heading_deg == pytest.approx(out["heading_deg"], abs=1e-9)
+        assert again.sigma_deg == pytest.approx(out["sigma_deg"], abs=1e-9)
+    else:
+        assert "not resuming" in events and read_journal(run_dir).state == "abandoned"
+        assert out["recording"] != str(run_dir) and len(after) == len(before)
