@@ -43,7 +43,7 @@ def positions_done(root):
     return best
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
 def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
     cfg = config(tmp_path)
     root = tmp_path / "runs"
@@ -71,7 +71,7 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
         np.testing.assert_array_equal(a.t_s, b.t_s)
     keys = [(d.lap, d.position) for d in after]
     assert len(keys) == len(set(keys))
-    if "resuming" in events:
+    if "NF: run resumed" in events:
         assert out["recording"] == str(run_dir)
         assert read_journal(run_dir).state == "done" and len(after) == 34
         assert np.all(np.diff(rec.t_s) > 0)
@@ -80,4 +80,5 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
         assert again.sigma_deg == pytest.approx(out["sigma_deg"], abs=1e-9)
     else:
         assert "not resuming" in events and read_journal(run_dir).state == "abandoned"
+        assert "turntable moved" in read_journal(run_dir).reason or "before its first position" in read_journal(run_dir).reason
         assert out["recording"] != str(run_dir) and len(after) == len(before)
