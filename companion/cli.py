@@ -22,6 +22,7 @@ from companion.report import format_result
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+    _setup_logging(args.log_level)
     try:
         return args.func(args)
     except NorthFinderError as exc:
@@ -31,6 +32,8 @@ def main(argv=None) -> int:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="north-finder", description="True-north finding with MEMS sensors on a 3-axis turntable.")
+    p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"),
+                   help="log to stderr at this level (default warning; the systemd unit uses info, and journald keeps it)")
     sub = p.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run the north-finding procedure (default config: the simulator, virtual time)")
@@ -311,6 +314,9 @@ def _cmd_run(args) -> int:
 
     bundle = build_service(config, args.profile, args.laps, on_event=show)
     service = bundle.service
+    import signal
+
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     t0 = time.perf_counter()
     once = args.once or config.service.exit_after_alignment
     limit_s = (config.procedure.time_limit_s or 86400.0) + 3600.0 if once else None
@@ -395,6 +401,15 @@ def _print_result(result, truth, as_json: bool, extra: dict) -> None:
         print(json.dumps(d))
     else:
         print(format_result(result, truth))
+
+
+def _setup_logging(level: str) -> None:
+    """One line per record on stderr, key=value style messages; no timestamp under systemd (journald adds it)."""
+    import logging
+    import os
+
+    stamp = "" if os.environ.get("JOURNAL_STREAM") or os.environ.get("INVOCATION_ID") else "%(asctime)s "
+    logging.basicConfig(level=getattr(logging, level.upper()), format=stamp + "%(levelname)s %(name)s: %(message)s", force=True)
 
 
 def _new_run_dir(root: Path) -> Path:

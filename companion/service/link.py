@@ -8,6 +8,8 @@ the link is closed and reopened after `reopen_backoff_s`, while the service goes
 
 import logging
 import os
+import struct
+import time
 
 from companion.service import dialect
 
@@ -16,7 +18,7 @@ log = logging.getLogger(__name__)
 
 class MavlinkLink:
     def __init__(self, url: str, source_system: int, source_component: int, signing_key: bytes | None = None, baud: int = 115200,
-                 reopen_backoff_s: float = 2.0, clock=None, tlog_path=None):
+                 reopen_backoff_s: float = 2.0, clock=None):
         dialect.load()
         os.environ["MAVLINK20"] = "1"
         self.url = url
@@ -26,11 +28,11 @@ class MavlinkLink:
         self.signing_key = signing_key
         self.reopen_backoff_s = reopen_backoff_s
         self.clock = clock
-        self.tlog_path = tlog_path
         self.conn = None
         self.down_since_s: float | None = None
         self.errors = 0
         self.unsigned_rejected = 0
+        self._tlog = None
         self._open()
 
     def _open(self) -> None:
@@ -44,8 +46,6 @@ class MavlinkLink:
                 return False
 
             self.conn.setup_signing(self.signing_key, sign_outgoing=True, allow_unsigned_callback=refuse_unsigned)
-        if self.tlog_path is not None:
-            self.conn.setup_logfile(str(self.tlog_path), mode="ab")
         self.down_since_s = None
 
     @property
@@ -82,6 +82,26 @@ class MavlinkLink:
                 log.warning("MAVLink %s: reopen failed: %s", self.url, again)
                 self.down_since_s = now
 
+    def start_tlog(self, path) -> None:
+        """Log every message received and sent to `path` in pymavlink's .tlog format (8-byte big-endian
+        microseconds since the Unix epoch, then the raw MAVLink packet), readable by MAVExplorer and
+        mavutil.mavlink_connection(path)."""
+        self.stop_tlog()
+        self._tlog = open(path, "ab")
+
+    def stop_tlog(self) -> None:
+        if self._tlog is not None:
+            self._tlog.flush()
+            os.fsync(self._tlog.fileno())
+            self._tlog.close()
+            self._tlog = None
+
+    def _log(self, msg) -> None:
+        if self._tlog is not None:
+            buf = msg.get_msgbuf()
+            if buf:
+                self._tlog.write(struct.pack(">Q", int(time.time() * 1e6)) + bytes(buf))
+
     def receive(self, limit: int = 500) -> list:
         """Every message waiting now (non-blocking), bad data dropped."""
         out = []
@@ -92,6 +112,7 @@ class MavlinkLink:
                     break
                 if msg.get_type() == "BAD_DATA":
                     continue
+                self._log(msg)
                 out.append(msg)
         except OSError as exc:
             self._failed(exc)
@@ -100,12 +121,14 @@ class MavlinkLink:
     def send(self, msg) -> bool:
         try:
             self.conn.mav.send(msg)
+            self._log(msg)
             return True
         except OSError as exc:
             self._failed(exc)
             return False
 
     def close(self) -> None:
+        self.stop_tlog()
         try:
             self.conn.close()
         except OSError:

@@ -57,6 +57,7 @@ MAV_SEVERITY_NOTICE = 5
 MAV_SEVERITY_INFO = 6
 MAV_CMD_SET_EKF_SOURCE_SET = 42007
 STEPPER_CHUNK = 16
+TLOG_FILE = "telemetry.tlog"
 STATES = {"idle": 0, "leveling": 1, "acquiring": 2, "paused": 3, "injecting": 4, "failed": 5}
 
 
@@ -134,7 +135,7 @@ class NorthFinderService:
 
     # ---- events and messages -------------------------------------------------------------------
     def _event(self, text: str) -> None:
-        log.info("%s", text)
+        log.info("event %s", text)
         if self.on_event is not None:
             self.on_event(text)
 
@@ -152,8 +153,10 @@ class NorthFinderService:
         self.link.send(self.mav.command_ack_encode(who.command, result, progress, param2, who.system, who.component))
 
     def set_state(self, state: str) -> None:
+        """Every state change is one structured log line (journalctl -u north-finder | grep state_change)."""
         if state != self.state:
-            log.info("state %s -> %s", self.state, state)
+            log.info("state_change from=%s to=%s laps_done=%d progress=%d run=%s", self.state, state, self.laps_done, self.progress,
+                     self._journal_out.name if self._journal_out is not None else "-")
             self.state = state
 
     # ---- the loop ------------------------------------------------------------------------------
@@ -402,6 +405,7 @@ class NorthFinderService:
 
     def _finish_confirm(self, accepted: bool, detail: str) -> None:
         self._pending_confirm = None
+        self.link.stop_tlog()
         self.ekf_has_our_yaw = self.ekf_has_our_yaw or accepted
         if self.outcomes:
             self.outcomes[-1] = replace(self.outcomes[-1], accepted=accepted, acceptance_detail=detail)
@@ -506,12 +510,15 @@ class NorthFinderService:
         collector = DwellCollector()
         if resume is not None:
             out, point = resume
+            self.link.start_tlog(out / TLOG_FILE)
             from companion.recording.reader import read_recording
 
             collector.dwells.extend(read_recording(out).dwells())
             self.statustext(MAV_SEVERITY_NOTICE, f"NF: run resumed at lap {point.lap} position {point.position}")
         else:
             out = _new_run_dir(self.recordings_dir)
+            out.mkdir(parents=True, exist_ok=True)
+            self.link.start_tlog(out / TLOG_FILE)
             point = None
             self.statustext(MAV_SEVERITY_NOTICE, f"NF: alignment started ({method}, {request.source})")
         run_start_s = self.clock.monotonic_s()
@@ -704,6 +711,7 @@ class NorthFinderService:
         self.set_state("failed")
         self._ack(result, self.progress)
         self.statustext(MAV_SEVERITY_ERROR, f"NF: {reason}"[:50])
+        self.link.stop_tlog()
         self._event(f"alignment failed: {reason}")
         return AlignmentOutcome(False, None, None, None, reason, out)
 

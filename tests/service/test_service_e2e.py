@@ -195,3 +195,23 @@ def test_command_for_another_system_is_ignored(svc):
     after(svc, 1.0, lambda now: svc.ground_station.start(laps=1, target_system=7))
     serve_until(svc, lambda s: False, max_s=3.0)
     assert acks(svc) == [] and not svc.service.running
+
+
+def test_each_run_leaves_a_tlog_beside_its_recording(svc):
+    from pymavlink import mavutil
+
+    from companion.service import dialect
+
+    after(svc, 1.0, lambda now: svc.ground_station.start(laps=1))
+    serve_until(svc, finished)
+    path = svc.service.outcomes[-1].recording / "telemetry.tlog"
+    dialect.load()
+    log = mavutil.mavlink_connection(str(path), dialect=dialect.DIALECT)
+    kinds = {}
+    while True:
+        m = log.recv_match()
+        if m is None:
+            break
+        kinds[m.get_type()] = kinds.get(m.get_type(), 0) + 1
+    for k in ("HEARTBEAT", "ATTITUDE", "NORTH_FINDER_STATUS", "COMMAND_ACK", "VISION_POSITION_ESTIMATE", "STATUSTEXT"):
+        assert kinds.get(k, 0) > 0, (k, kinds)
