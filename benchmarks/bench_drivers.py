@@ -9,9 +9,9 @@ are stated assumptions (printed), not measurements on a Pi.
 import time
 
 from companion.hardware.adxl355 import Adxl355, Adxl355Settings, SpiTransport
+from companion.hardware.axes import mounting_matrix
 from companion.hardware.mpu9250 import Mpu9250, Mpu9250Settings
 from companion.hardware.sampler import SampledImu
-from companion.hardware.axes import mounting_matrix
 from sim.clock import VirtualClock
 
 PI_ZERO2_SLOWDOWN = 8.0        # CPython on a 1 GHz Cortex-A53 vs this machine's core (assumption)

@@ -16,7 +16,11 @@ import numpy as np
 
 from companion.calibration_file import load_accel_calibration
 from companion.northfinding.dwell import Dwell
-from companion.northfinding.position_pipeline import PaperPipelineParams, position_means, position_means_batch
+from companion.northfinding.position_pipeline import (
+    PaperPipelineParams,
+    position_means,
+    position_means_batch,
+)
 from companion.northfinding.robust_kalman import Q_GYRO_RATE, robust_kalman_filter
 from sim.scenario import SimScenario
 from sim.world import SimWorld

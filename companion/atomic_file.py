@@ -4,10 +4,21 @@ import os
 import tempfile
 from pathlib import Path
 
+PREVIOUS_SUFFIX = ".prev"
 
-def write_text_atomic(path, text: str) -> None:
-    """Replace `path` with `text` so that a crash leaves either the old or the new file, never a mix."""
+
+def previous_path(path) -> Path:
+    """Where write_text_atomic(keep_previous=True) keeps the version it replaced."""
     path = Path(path)
+    return path.with_name(path.name + PREVIOUS_SUFFIX)
+
+
+def write_text_atomic(path, text: str, keep_previous: bool = False) -> None:
+    """Replace `path` with `text` so that a crash leaves either the old or the new file, never a mix.
+    keep_previous: the file being replaced is first kept (atomically too) as `<name>.prev`."""
+    path = Path(path)
+    if keep_previous and path.exists():
+        write_text_atomic(previous_path(path), path.read_text(encoding="utf-8", errors="replace"))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         os.chmod(tmp, 0o644)

@@ -68,7 +68,7 @@ def append_to_history(path, fit: EllipsoidFit, temp_c: float, time_utc: str) -> 
         {"time_utc": c.time_utc, "temp_c": c.temp_c, "centre_g": list(c.centre_g), "radii_g": list(c.radii_g),
          "rms_residual": c.rms_residual, "n_points": c.n_points} for c in items]}
     try:
-        write_text_atomic(path, yaml.safe_dump(data, sort_keys=False))
+        write_text_atomic(path, yaml.safe_dump(data, sort_keys=False), keep_previous=True)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot write calibration history: {exc.strerror or exc}") from None
     return items

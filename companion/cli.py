@@ -262,10 +262,10 @@ def _cmd_replay(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
+    from companion.procedure.schedule import Schedule, paper_schedule
     from sim.noise_profile import load_noise_profile
     from sim.rig import simulate_recording
     from sim.scenario import SimScenario
-    from companion.procedure.schedule import Schedule, paper_schedule
 
     _check_positive(args.laps, "--laps")
     load_noise_profile(args.profile)
@@ -354,7 +354,12 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_analyze(args) -> int:
-    from companion.analysis import AnalysisSettings, analyze, summary_table, write_report
+    from companion.analysis import (
+        AnalysisSettings,
+        analyze,
+        summary_table,
+        write_report,
+    )
 
     rec = read_recording(args.directory)
     for w in rec.warnings:

@@ -8,7 +8,12 @@ from pathlib import Path
 
 from companion.exceptions import ConfigError
 from companion.northfinding.position_pipeline import PaperPipelineParams
-from companion.procedure.schedule import PAPER_DWELL_S, Schedule, ordered_schedule, paper_schedule
+from companion.procedure.schedule import (
+    PAPER_DWELL_S,
+    Schedule,
+    ordered_schedule,
+    paper_schedule,
+)
 from companion.shipped import shipped_config_dir
 from companion.yaml_fields import Fields, load_yaml_mapping
 

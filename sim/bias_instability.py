@@ -4,6 +4,10 @@ The model itself lives in companion/northfinding/allan_model.py (one definition 
 the estimator's fitted drift model).
 """
 
-from companion.northfinding.allan_model import GaussMarkovSum, flat_floor_sum, gauss_markov_avar
+from companion.northfinding.allan_model import (
+    GaussMarkovSum,
+    flat_floor_sum,
+    gauss_markov_avar,
+)
 
 __all__ = ["GaussMarkovSum", "flat_floor_sum", "gauss_markov_avar"]

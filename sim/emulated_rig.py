@@ -10,7 +10,12 @@ from dataclasses import dataclass
 from companion.hardware.axes import mounting_matrix
 from companion.hardware.rig import HardwareRig, RigBuses, open_rig
 from companion.hardware.settings import RigSettings
-from sim.emulated_devices import EmulatedAdxl355, EmulatedLineRequest, EmulatedMpu9250, PhysicsSource
+from sim.emulated_devices import (
+    EmulatedAdxl355,
+    EmulatedLineRequest,
+    EmulatedMpu9250,
+    PhysicsSource,
+)
 from sim.noise_profile import NoiseProfile
 from sim.scenario import SimScenario
 from sim.world import SimWorld

@@ -21,8 +21,8 @@ from companion.northfinding.paper_method import estimate_paper, position_matrix
 from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.leveling import level_turntable
 from companion.procedure.schedule import Schedule, paper_schedule
-from sim.rig import build_sim_rig
 from sim.noise_profile import NoiseProfile, load_noise_profile
+from sim.rig import build_sim_rig
 from sim.scenario import SimScenario
 
 

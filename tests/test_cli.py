@@ -2,7 +2,6 @@
 
 import json
 
-
 from companion.cli import main
 
 

@@ -59,3 +59,16 @@ def test_run_through_the_drivers(tmp_path, capsys):
     assert main(["run", "--config", str(emulated_config(tmp_path)), "--json", "--out", str(tmp_path / "r")]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["hardware"] == "emulated" and d["laps"] == 1 and "sigma_deg" in d
+
+
+def test_a_corrupt_calibration_is_named_and_the_previous_good_one_used(tmp_path, caplog):
+    from companion.calibration_file import save_accel_calibration
+
+    out = tmp_path / "accel.yaml"
+    truth = load_accel_calibration()
+    save_accel_calibration(out, truth, "first")
+    save_accel_calibration(out, truth, "second")
+    assert (tmp_path / "accel.yaml.prev").exists()
+    out.write_text("format: north-finder-accel-calibration\nversion: 1\noffset_slope_g_per_c: [oops]\n")
+    model = load_accel_calibration(out)
+    assert model == truth and "accel.yaml" in caplog.text and "previous good" in caplog.text

@@ -13,7 +13,6 @@ from companion.hardware.gpio_stepper import StepperWiring
 from companion.hardware.mpu9250 import Mpu9250Settings
 from companion.yaml_fields import Fields
 
-
 BUS_PINS = frozenset({2, 3, 7, 8, 9, 10, 11})
 
 

@@ -16,7 +16,11 @@ import numpy as np
 from scipy.stats import theilslopes
 
 from companion.northfinding.accel_correction import AccelTemperatureModel
-from companion.northfinding.robust_kalman import MAD_TO_SD, Q_ACCELERATION, robust_kalman_filter
+from companion.northfinding.robust_kalman import (
+    MAD_TO_SD,
+    Q_ACCELERATION,
+    robust_kalman_filter,
+)
 
 OUTLIER_SD = 4.0
 MIN_SPREAD_C = 1.0

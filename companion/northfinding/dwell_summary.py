@@ -11,7 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.northfinding.accel_correction import AccelTemperatureModel, correct_acceleration_g
+from companion.northfinding.accel_correction import (
+    AccelTemperatureModel,
+    correct_acceleration_g,
+)
 from companion.northfinding.dwell import Dwell
 from companion.northfinding.robust_kalman import MAD_TO_SD as _MAD_TO_SD
 

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.northfinding.allan_model import floor_weights, half_decade_taus
 from companion.northfinding.circular import wrap_360
 from companion.northfinding.dwell_summary import DwellSummary
-from companion.northfinding.allan_model import floor_weights, half_decade_taus
 from companion.northfinding.earth_rate import EARTH_RATE_DPS
 
 FLOOR_GRID_DPS = np.logspace(-6.0, -1.7, 10)

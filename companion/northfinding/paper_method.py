@@ -28,7 +28,11 @@ from companion.northfinding.heading_result import HeadingResult, PositionReport
 from companion.northfinding.lap_subsets import paper_k_lap_estimates
 from companion.northfinding.phase_fit import lap_initial_azimuth
 from companion.northfinding.position_fusion import fuse_position
-from companion.northfinding.position_pipeline import PaperPipelineParams, PositionMeans, position_means_batch
+from companion.northfinding.position_pipeline import (
+    PaperPipelineParams,
+    PositionMeans,
+    position_means_batch,
+)
 
 METHOD_NAME = "paper"
 POSITIONS_PER_LAP = 17

@@ -9,7 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.northfinding.accel_correction import AccelTemperatureModel, correct_acceleration_g
+from companion.northfinding.accel_correction import (
+    AccelTemperatureModel,
+    correct_acceleration_g,
+)
 from companion.northfinding.accel_rate import accel_rate_dps
 from companion.northfinding.attitude import tilt_from_acceleration
 from companion.northfinding.c_frame_rates import c_frame_rates_dps

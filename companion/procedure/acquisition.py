@@ -15,8 +15,8 @@ from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.dwell import Dwell
 from companion.procedure.closure import LapClosure, lap_closure
 from companion.procedure.ports import Imu
-from companion.procedure.still_acquire import acquire_still
 from companion.procedure.schedule import Schedule
+from companion.procedure.still_acquire import acquire_still
 from companion.procedure.turntable import Turntable
 from companion.recording.writer import RecordingWriter
 

@@ -17,7 +17,13 @@ import yaml
 
 from companion.exceptions import RecordingFormatError
 from companion.northfinding.dwell import Dwell
-from companion.recording.schema import COLUMNS, META_FILE, SAMPLES_FILE, SAMPLES_FILE_GZ, RecordingMeta
+from companion.recording.schema import (
+    COLUMNS,
+    META_FILE,
+    SAMPLES_FILE,
+    SAMPLES_FILE_GZ,
+    RecordingMeta,
+)
 
 _SAMPLE_RATE_TOLERANCE = 0.05
 _COMPLETE_DWELL_FRACTION = 0.9

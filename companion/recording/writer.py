@@ -14,7 +14,14 @@ import yaml
 
 from companion.atomic_file import fsync_directory, write_text_atomic
 from companion.exceptions import RecordingFormatError
-from companion.recording.schema import COLUMNS, META_FILE, MISSING_FILE, SAMPLES_FILE, SAMPLES_FILE_GZ, RecordingMeta
+from companion.recording.schema import (
+    COLUMNS,
+    META_FILE,
+    MISSING_FILE,
+    SAMPLES_FILE,
+    SAMPLES_FILE_GZ,
+    RecordingMeta,
+)
 
 _ROW_FORMAT = "%.6f,%d,%d,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n"
 

@@ -7,8 +7,8 @@ registered as `pymavlink.dialects.v20.northfinder`, so `mavutil.mavlink_connecti
 
 import contextlib
 import hashlib
-import io
 import importlib.util
+import io
 import os
 import re
 import shutil

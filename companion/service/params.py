@@ -96,7 +96,7 @@ def save_params(path, params: ServiceParams) -> None:
     data = {"format": PARAMS_FORMAT, "version": PARAMS_VERSION,
             "values": {p.name: getattr(params, p.field) for p in PARAMS}}
     try:
-        write_text_atomic(Path(path), yaml.safe_dump(data, sort_keys=False))
+        write_text_atomic(Path(path), yaml.safe_dump(data, sort_keys=False), keep_previous=True)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot write parameters: {exc.strerror or exc}") from None
 

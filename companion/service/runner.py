@@ -43,6 +43,16 @@ def params_from_config(config) -> ServiceParams:
     try:
         return load_params_overlay(sv.params_file, base)
     except ConfigError as exc:
+        from companion.atomic_file import previous_path
+
+        prev = previous_path(sv.params_file)
+        if prev.exists():
+            try:
+                params = load_params_overlay(prev, base)
+                log.error("%s; using the previous good parameters %s", exc, prev)
+                return params
+            except ConfigError:
+                pass
         log.error("%s; using the config's values", exc)
         return base
 

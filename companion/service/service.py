@@ -34,14 +34,21 @@ from companion.northfinding.circular import wrap_180, wrap_360
 from companion.northfinding.heading_carry import CarriedHeading
 from companion.procedure.acquisition import DwellCollector
 from companion.procedure.leveling import tilt_deg
-from companion.recording.journal import JournalEntry, update_journal
 from companion.procedure.north_finding_run import run_acquisition
 from companion.procedure.stop_rule import StopRule
 from companion.procedure.turntable import Turntable
+from companion.recording.journal import JournalEntry, update_journal
 from companion.service import commands as cmd
 from companion.service import injection
 from companion.service.guards import ChunkedImu, GuardedStepper
-from companion.service.params import BY_NAME, PARAMS, ServiceParams, param_value, save_params, with_param
+from companion.service.params import (
+    BY_NAME,
+    PARAMS,
+    ServiceParams,
+    param_value,
+    save_params,
+    with_param,
+)
 from companion.service.settings import ServiceSettings
 from companion.service.vehicle_state import VehicleState
 

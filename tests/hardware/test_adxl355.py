@@ -1,10 +1,16 @@
 import numpy as np
 import pytest
+from hw_support import FixedSource
 
 from companion.exceptions import SensorIdentityError, SensorIOError, SensorReadingError
 from companion.hardware import adxl355 as adx
-from companion.hardware.adxl355 import Adxl355, Adxl355Settings, I2cTransport, SpiTransport, accel_20bit
-from hw_support import FixedSource
+from companion.hardware.adxl355 import (
+    Adxl355,
+    Adxl355Settings,
+    I2cTransport,
+    SpiTransport,
+    accel_20bit,
+)
 from sim.clock import VirtualClock
 from sim.emulated_devices import EmulatedAdxl355
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from hw_support import rig_settings
 
 from companion.calibration_file import load_accel_calibration
 from companion.exceptions import SensorError
@@ -11,7 +12,6 @@ from companion.procedure.accel_calibration import calibration_sweep
 from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.leveling import level_turntable
 from companion.procedure.schedule import paper_schedule
-from hw_support import rig_settings
 from sim.emulated_rig import build_emulated_rig, emulated_buses
 from sim.scenario import SimScenario
 from sim.world import SimWorld

@@ -1,6 +1,11 @@
 import pytest
 
-from companion.hardware.gpio_stepper import FULL_STEP, HALF_STEP, GpioStepper, StepperWiring
+from companion.hardware.gpio_stepper import (
+    FULL_STEP,
+    HALF_STEP,
+    GpioStepper,
+    StepperWiring,
+)
 from sim.clock import VirtualClock
 from sim.emulated_devices import EmulatedLineRequest
 

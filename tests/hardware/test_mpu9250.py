@@ -2,11 +2,11 @@ import logging
 
 import numpy as np
 import pytest
+from hw_support import FixedSource
 
 from companion.exceptions import SensorIdentityError, SensorIOError, SensorReadingError
 from companion.hardware import mpu9250 as mpu
 from companion.hardware.mpu9250 import Mpu9250, Mpu9250Settings, _int16, temp_raw_to_c
-from hw_support import FixedSource
 from sim.clock import VirtualClock
 from sim.emulated_devices import EmulatedMpu9250
 

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
+from hw_support import FixedSource, rig_settings
 
 from companion.exceptions import SensorReadingError
 from companion.hardware.rig import RigBuses, open_rig
-from hw_support import FixedSource, rig_settings
 from sim.clock import VirtualClock
 from sim.emulated_devices import EmulatedAdxl355, EmulatedLineRequest, EmulatedMpu9250
 

@@ -1,7 +1,7 @@
 import pytest
+from hw_support import rig_settings
 
 from companion.exceptions import ConfigError
-from hw_support import rig_settings
 
 
 def test_defaults_are_the_documented_wiring():

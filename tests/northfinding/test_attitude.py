@@ -3,7 +3,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from companion.northfinding.attitude import euler_from_tilt_quaternion, tilt_from_acceleration, tilt_quaternion
+from companion.northfinding.attitude import (
+    euler_from_tilt_quaternion,
+    tilt_from_acceleration,
+    tilt_quaternion,
+)
 
 
 def gravity_in_sensor(roll_deg, pitch_deg):

@@ -3,7 +3,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from companion.northfinding.circular import circular_mean_deg, circular_std_deg, wrap_180, wrap_360
+from companion.northfinding.circular import (
+    circular_mean_deg,
+    circular_std_deg,
+    wrap_180,
+    wrap_360,
+)
 
 angles = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False)
 

@@ -7,8 +7,16 @@ from companion.northfinding.circular import wrap_180
 from companion.northfinding.cramer_rao import white_noise_bound_deg, white_noise_density
 from companion.northfinding.dwell import Dwell
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
-from companion.northfinding.lap_subsets import distinct_lap_curve, monte_carlo_curve, rms_interval
-from companion.northfinding.phase_fit import fit_phase_deg, fit_phase_deg_batch, lap_initial_azimuth_batch
+from companion.northfinding.lap_subsets import (
+    distinct_lap_curve,
+    monte_carlo_curve,
+    rms_interval,
+)
+from companion.northfinding.phase_fit import (
+    fit_phase_deg,
+    fit_phase_deg_batch,
+    lap_initial_azimuth_batch,
+)
 
 A = horizontal_earth_rate_dps(35.26)
 YAW = np.arange(17) * 22.5

@@ -2,7 +2,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from companion.northfinding.paper_bootstrap import bootstrap_laps, first_k_below, t_test_region, trial_rms_deg
+from companion.northfinding.paper_bootstrap import (
+    bootstrap_laps,
+    first_k_below,
+    t_test_region,
+    trial_rms_deg,
+)
 
 
 def algorithm_1_literally(x, n_boot, seed):

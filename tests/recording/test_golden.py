@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
+from tests_support import DATA, GOLDEN
 
 from companion.calibration_file import load_accel_calibration
 from companion.northfinding.paper_method import estimate_paper
 from companion.recording import COLUMNS, read_recording
-from tests_support import DATA, GOLDEN
 
 
 def test_golden_header_and_metadata_are_format_v1():

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pymavlink
 import yaml
+from svc_support import after, bundle, serve_until
 
 from companion.cli import main
 from companion.service import dialect, injection
 from companion.shipped import shipped_config_dir
-from svc_support import after, bundle, serve_until
 
 
 def factory_config(tmp_path):

@@ -9,10 +9,10 @@ import os
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from svc_support import bundle
 
 from companion.service import dialect
 from companion.service.params import PARAMS
-from svc_support import bundle
 
 EXAMPLES = int(os.environ.get("NF_FUZZ_EXAMPLES", "150"))
 RESULTS = {0, 1, 2, 3, 4, 5, 6}

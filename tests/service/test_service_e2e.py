@@ -3,10 +3,10 @@
 import math
 
 import pytest
+from svc_support import after, bundle, serve_until
 
 from companion.recording.reader import read_recording
 from companion.service import commands as cmd
-from svc_support import after, bundle, serve_until
 
 ACCEPTED, IN_PROGRESS, DENIED, TEMP_REJ, CANCELLED, FAILED = 0, 5, 2, 1, 6, 4
 

@@ -3,10 +3,10 @@
 import math
 
 import yaml
+from svc_support import after, bundle, serve_until
 
 from companion.service.params import PARAMS
 from sim.ground_station import SimGroundStation
-from svc_support import after, bundle, serve_until
 
 KEY = "42" * 32
 

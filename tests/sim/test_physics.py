@@ -7,12 +7,15 @@ import pytest
 
 from companion.calibration_file import load_accel_calibration
 from companion.northfinding.accel_correction import STANDARD_GRAVITY_MPS2
-from companion.northfinding.earth_rate import horizontal_earth_rate_dps, vertical_earth_rate_dps
+from companion.northfinding.earth_rate import (
+    horizontal_earth_rate_dps,
+    vertical_earth_rate_dps,
+)
 from companion.procedure.leveling import level_turntable, tilt_deg
 from companion.procedure.schedule import paper_schedule
 from companion.recording import read_recording
-from sim.rig import build_sim_rig, simulate_recording
 from sim.noise_profile import load_noise_profile
+from sim.rig import build_sim_rig, simulate_recording
 from sim.rotations import tilt_of_z_deg
 from sim.scenario import SimScenario
 from sim.temperature import TemperatureProfile
