@@ -4,7 +4,6 @@ from companion.exceptions import MethodInputError
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.heading_result import HeadingResult
 from companion.northfinding.kalman_method import G_SENSITIVITY_KEY, estimate_kalman
-from companion.northfinding.paper_method import estimate_paper
 from companion.northfinding.position_pipeline import PaperPipelineParams
 
 METHOD_NAMES = ("paper", "kalman")
@@ -20,6 +19,8 @@ def estimate_heading(
 ) -> HeadingResult:
     """sensors: the recording's `sensors` metadata; `kalman` reads its gyro g-sensitivity figure there."""
     if method == "paper":
+        from companion.northfinding.paper_method import estimate_paper
+
         return estimate_paper(dwells, latitude_deg, accel_model, pipeline)
     if method == "kalman":
         g = (sensors or {}).get(G_SENSITIVITY_KEY)

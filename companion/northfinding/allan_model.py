@@ -13,7 +13,8 @@ The simulator draws its bias instability from this model; our estimator fits B a
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import nnls
+
+from companion.northfinding.nnls import nnls
 
 TAU_LO_S = 1.0
 

@@ -11,7 +11,9 @@ import importlib.util
 import io
 import os
 import re
+import py_compile
 import shutil
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -43,22 +45,36 @@ def _xml_text() -> str:
     return text
 
 
+def _key() -> str:
+    return hashlib.sha256((_xml_text() + getattr(pymavlink, "__version__", "") + str(_pymavlink_xml_dir())).encode()).hexdigest()[:16]
+
+
+def _cached_target() -> Path | None:
+    for root in (_cache_root(), Path(tempfile.gettempdir()) / f"north-finder-mavlink-{os.getuid()}"):
+        target = root / _key() / f"{DIALECT}.py"
+        if target.exists() and Path(importlib.util.cache_from_source(str(target))).exists():
+            return target
+    return None
+
+
 def generate(out_dir: Path | None = None) -> Path:
-    """Generate the module (if not cached) and return its path."""
-    text = _xml_text()
-    key = hashlib.sha256((text + getattr(pymavlink, "__version__", "") + str(_pymavlink_xml_dir())).encode()).hexdigest()[:16]
+    """Generate the module and its byte code (if not cached) and return its path. Compiling the 2 MB
+    module takes about 100 MB for a moment, so load() runs this in a child process: the service itself
+    only ever loads the byte code (about 12 MB)."""
+    key = _key()
     target_dir = Path(out_dir) if out_dir is not None else _cache_root() / key
     target = target_dir / f"{DIALECT}.py"
-    if target.exists():
+    if target.exists() and Path(importlib.util.cache_from_source(str(target))).exists():
         return target
     try:
         target_dir.mkdir(parents=True, exist_ok=True)
     except OSError:
         target_dir = Path(tempfile.gettempdir()) / f"north-finder-mavlink-{os.getuid()}" / key
         target = target_dir / f"{DIALECT}.py"
-        if target.exists():
+        if target.exists() and Path(importlib.util.cache_from_source(str(target))).exists():
             return target
         target_dir.mkdir(parents=True, exist_ok=True)
+    text = _xml_text()
     with tempfile.TemporaryDirectory(prefix="nf-mavgen-") as tmp:
         tmp_path = Path(tmp)
         for xml in _pymavlink_xml_dir().glob("*.xml"):
@@ -74,6 +90,7 @@ def generate(out_dir: Path | None = None) -> Path:
         partial = target.with_suffix(".py.partial")
         shutil.copy(out, partial)
         os.replace(partial, target)
+    py_compile.compile(str(target), doraise=True)
     return target
 
 
@@ -83,10 +100,19 @@ def load():
         return sys.modules[MODULE]
     import pymavlink.dialects.v20 as v20
 
-    path = generate()
+    path = _cached_target()
+    if path is None:
+        done = subprocess.run([sys.executable, "-m", "companion.service.dialect"], capture_output=True, text=True)
+        path = _cached_target()
+        if done.returncode != 0 or path is None:
+            raise RuntimeError(f"generating the MAVLink dialect failed: {done.stderr.strip()[-2000:]}")
     spec = importlib.util.spec_from_file_location(MODULE, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[MODULE] = module
     spec.loader.exec_module(module)
     setattr(v20, DIALECT, module)
     return module
+
+
+if __name__ == "__main__":
+    print(generate())
