@@ -46,10 +46,7 @@ def load_accel_calibration(path=None) -> AccelTemperatureModel:
 
 def _load(path: Path) -> AccelTemperatureModel:
     f = Fields(load_yaml_mapping(path), str(path))
-    if f.text("format") != CALIBRATION_FORMAT:
-        raise f.error("format", f"expected {CALIBRATION_FORMAT!r}")
-    if f.integer("version") != CALIBRATION_VERSION:
-        raise f.error("version", f"unsupported (this reader knows version {CALIBRATION_VERSION})")
+    f.expect_format(CALIBRATION_FORMAT, CALIBRATION_VERSION)
     f.raw("source", "")
     f.raw("temperatures_c", [])
     model = AccelTemperatureModel(

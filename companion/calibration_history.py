@@ -40,10 +40,7 @@ def load_history(path) -> list[StoredCalibration]:
     if not path.exists():
         return []
     f = Fields(load_yaml_mapping(path), str(path))
-    if f.text("format") != HISTORY_FORMAT:
-        raise f.error("format", f"expected {HISTORY_FORMAT!r}")
-    if f.integer("version") != HISTORY_VERSION:
-        raise f.error("version", f"unsupported (this reader knows version {HISTORY_VERSION})")
+    f.expect_format(HISTORY_FORMAT, HISTORY_VERSION)
     items = f.raw("calibrations")
     if not isinstance(items, list):
         raise f.error("calibrations", "must be a list")

@@ -417,15 +417,6 @@ def _setup_logging(level: str) -> None:
     logging.basicConfig(level=getattr(logging, level.upper()), format=stamp + "%(levelname)s %(name)s: %(message)s", force=True)
 
 
-def _new_run_dir(root: Path) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
-    for k in range(1000):
-        candidate = root / (f"run-{stamp}" if k == 0 else f"run-{stamp}-{k}")
-        if not candidate.exists():
-            return candidate
-    raise NorthFinderError(f"{root}: cannot find a free run directory name")
-
-
 def _check_positive(value, flag: str) -> None:
     if value is None or value < 1:
         raise NorthFinderError(f"{flag} must be a positive whole number, got {value!r}")

@@ -114,6 +114,13 @@ class Fields:
             out.append(float(x))
         return tuple(out)
 
+    def expect_format(self, name: str, version: int) -> None:
+        """The `format` and `version` keys every file format of ours starts with."""
+        if self.text("format") != name:
+            raise self.error("format", f"expected {name!r}")
+        if self.integer("version") != version:
+            raise self.error("version", f"unsupported (this reader knows version {version})")
+
     def reject_unknown(self) -> None:
         """Raise on keys nobody read: a misspelt key is an error, never silently ignored."""
         unknown = sorted(set(map(str, self.data)) - self._used)

@@ -107,10 +107,7 @@ def load_params_overlay(path, base: ServiceParams) -> ServiceParams:
     if not path.exists():
         return base
     f = Fields(load_yaml_mapping(path), str(path))
-    if f.text("format") != PARAMS_FORMAT:
-        raise f.error("format", f"expected {PARAMS_FORMAT!r}")
-    if f.integer("version") != PARAMS_VERSION:
-        raise f.error("version", f"unsupported (this reader knows version {PARAMS_VERSION})")
+    f.expect_format(PARAMS_FORMAT, PARAMS_VERSION)
     values = f.section("values")
     out = base
     for name in list(values.data):
