@@ -52,8 +52,8 @@ def test_tilt_cycle_tilts_laps_and_ends_level():
         seen.append((rig.turntable.roll_index - level[0], rig.turntable.pitch_index - level[1]))
         return False
 
-    record_laps(rig.turntable, rig.imu, sched, 4, col, rig.clock.monotonic_s(), stop_after_lap=after)
-    assert seen == [(0, 0), (2, 0), (0, 2), (0, 0)]
+    record_laps(rig.turntable, rig.imu, sched, 6, col, rig.clock.monotonic_s(), stop_after_lap=after)
+    assert seen == [(0, 0), (4, 0), (0, 4), (-4, 0), (0, -4), (0, 0)]
     assert (rig.turntable.roll_index, rig.turntable.pitch_index) == level
     tilts = [np.degrees(np.arctan2(d.accel_mps2[:, 1].mean(), d.accel_mps2[:, 2].mean())) for d in col.dwells if d.position == 0]
-    assert abs((tilts[1] - tilts[0]) - 2 * 360 / 512) < 0.2
+    assert abs((tilts[1] - tilts[0]) - 4 * 360 / 512) < 0.2
