@@ -215,3 +215,24 @@ def test_each_run_leaves_a_tlog_beside_its_recording(svc):
         kinds[m.get_type()] = kinds.get(m.get_type(), 0) + 1
     for k in ("HEARTBEAT", "ATTITUDE", "NORTH_FINDER_STATUS", "COMMAND_ACK", "VISION_POSITION_ESTIMATE", "STATUSTEXT"):
         assert kinds.get(k, 0) > 0, (k, kinds)
+
+
+def test_latitude_from_the_autopilot_origin_and_refusal_without_one(tmp_path):
+    import dataclasses
+
+    b = bundle(tmp_path, autopilot={"origin_latitude_deg": -33.9})
+    try:
+        b.service.params = dataclasses.replace(b.service.params, latitude_deg=float("nan"))
+        serve_until(b, lambda s: False, max_s=3.0)
+        assert b.service._latitude() == pytest.approx(-33.9, abs=1e-6)
+    finally:
+        b.close()
+    (tmp_path / "no-origin").mkdir()
+    b = bundle(tmp_path / "no-origin")
+    try:
+        b.service.params = dataclasses.replace(b.service.params, latitude_deg=float("nan"))
+        after(b, 1.0, lambda now: b.ground_station.start(laps=1))
+        serve_until(b, lambda s: False, max_s=3.0)
+        assert acks(b, DENIED) and any("no latitude" in t for _, _, t in b.ground_station.texts)
+    finally:
+        b.close()
