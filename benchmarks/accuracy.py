@@ -146,15 +146,21 @@ def summarise(r: dict) -> list[str]:
         fb_o = r["bound_ordered"][0][ko - 1] if 1 <= ko <= r["bound_ordered"][0].size else np.nan
         wb = r["bound_paper"][1][kp - 1] if 1 <= kp <= r["bound_paper"][1].size else np.nan
         lines.append(f"| {h:g} | " + " | ".join(cells) + f" | {fb_p:.2f} | {fb_o:.2f} | {wb:.2f} |")
-    lines += ["", "| | time to 1 deg RMS (h) | time to 3 deg RMS (h) | efficiency at the end (bound var / MSE) | efficiency at 1 h "
+    lines += ["", "| | time to 1 deg RMS (h) | time to 3 deg RMS (h) | efficiency at the end (bound var / MSE) [95 % CI] | efficiency at 1 h [95 % CI] "
               "| sd(error/sigma), laps >= 3 [95 % CI over runs] | 95 % coverage, laps >= 3 | sd(error/sigma) at 1 h | sd(error/sigma) at the end |",
               "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, key, lap_s, bkey in configs:
         b = r[bkey][0]
         n = min(b.size, rms[key].size)
-        eff_end = b[n - 1] ** 2 / rms[key][n - 1] ** 2
         k1 = max(1, min(n, int(3600 // lap_s)))
-        eff_1h = b[k1 - 1] ** 2 / rms[key][k1 - 1] ** 2
+
+        def efficiency(k):
+            """bound variance / MSE with the chi-square interval of the MSE (runs are the independent units)."""
+            runs = int(np.isfinite(r[key][0][:, k - 1]).sum())
+            lo, hi = rms_interval(rms[key][k - 1], runs)
+            return f"{b[k - 1] ** 2 / rms[key][k - 1] ** 2:.2f} [{b[k - 1] ** 2 / hi ** 2:.2f}, {b[k - 1] ** 2 / lo ** 2:.2f}]"
+
+        eff_end, eff_1h = efficiency(n), efficiency(k1)
         t1, t3 = first_time_below(rms[key], lap_s, 1.0), first_time_below(rms[key], lap_s, 3.0)
         if r[key][1] is not None:
             zall = r[key][0] / r[key][1]
@@ -165,7 +171,7 @@ def summarise(r: dict) -> list[str]:
         else:
             cal = "-- | -- | -- | --"
         fmt = lambda t: "not reached" if t is None else f"{t:.2f}"
-        lines.append(f"| {name} | {fmt(t1)} | {fmt(t3)} | {eff_end:.2f} | {eff_1h:.2f} | {cal} |")
+        lines.append(f"| {name} | {fmt(t1)} | {fmt(t3)} | {eff_end} | {eff_1h} | {cal} |")
     return lines + [""]
 
 
