@@ -27,6 +27,11 @@ def bundle(tmp_path, **kw):
     return b
 
 
+def finished(s):
+    """One alignment done and its acceptance check over."""
+    return bool(s.outcomes) and s._pending_confirm is None
+
+
 def serve_until(b, cond, max_s=3600.0):
     b.service.serve(until=cond, max_s=max_s)
 

@@ -2,21 +2,20 @@
 
 import time
 
-from svc_support import after, bundle, serve_until
+import pytest
+from svc_support import after, bundle, finished, serve_until
 
 
-def finished(s):
-    return bool(s.outcomes) and s._pending_confirm is None
-
-
-def test_link_down_for_minutes_pauses_motion_and_the_run_completes(tmp_path):
-    b = bundle(tmp_path, autopilot={"events": [{"t_s": 30.0, "action": "link_down", "duration_s": 180.0}]})
+@pytest.mark.parametrize("down_s", [15.0, 180.0], ids=["seconds", "minutes"])
+def test_link_down_pauses_motion_and_the_run_completes(tmp_path, down_s):
+    b = bundle(tmp_path, autopilot={"events": [{"t_s": 30.0, "action": "link_down", "duration_s": down_s}]})
     try:
         after(b, 1.0, lambda now: b.ground_station.start(laps=1))
         serve_until(b, finished)
         out = b.service.outcomes[-1]
         assert out.ok and out.accepted
-        assert any("paused" in e for e in b.events) and "autopilot link back" in b.events
+        assert "autopilot heartbeat lost" in b.events and "autopilot link back" in b.events
+        assert any("paused" in e for e in b.events)
     finally:
         b.close()
 

@@ -3,16 +3,12 @@
 import math
 
 import pytest
-from svc_support import after, bundle, serve_until
+from svc_support import after, bundle, finished, serve_until
 
 from companion.recording.reader import read_recording
 from companion.service import commands as cmd
 
 ACCEPTED, IN_PROGRESS, DENIED, TEMP_REJ, CANCELLED, FAILED = 0, 5, 2, 1, 6, 4
-
-
-def finished(s):
-    return bool(s.outcomes) and s._pending_confirm is None
 
 
 def acks(b, result=None):
@@ -122,18 +118,6 @@ def test_motion_during_a_dwell_remeasures_the_position(tmp_path):
         assert b.service.remeasured == 1
         assert any("measuring that position again" in e for e in b.events)
         assert any("paused: waiting for the vehicle to be still" in e for e in b.events)
-    finally:
-        b.close()
-
-
-def test_link_drop_and_reconnect_mid_run(tmp_path):
-    b = bundle(tmp_path, autopilot={"events": [{"t_s": 40.0, "action": "link_down", "duration_s": 15.0}]})
-    try:
-        after(b, 1.0, lambda now: b.ground_station.start(laps=1))
-        serve_until(b, finished)
-        out = b.service.outcomes[-1]
-        assert out.ok and out.accepted
-        assert "autopilot heartbeat lost" in b.events and "autopilot link back" in b.events
     finally:
         b.close()
 
