@@ -10,8 +10,8 @@ import hashlib
 import importlib.util
 import io
 import os
-import re
 import py_compile
+import re
 import shutil
 import subprocess
 import sys
