@@ -256,7 +256,7 @@ def _cmd_replay(args) -> int:
     for w in rec.warnings:
         print(f"north-finder: warning: {w}", file=sys.stderr)
     result = estimate_heading(args.method, rec.dwells(), rec.meta.latitude_deg, load_accel_calibration(args.accel_calibration),
-                              sensors=rec.meta.sensors)
+                              sensors=rec.meta.sensors, bias_epochs_s=rec.restarts_after_s)
     _print_result(result, rec.meta.truth_heading_deg, args.json, {"recording": str(rec.directory), "warnings": list(rec.warnings)})
     return 0
 

@@ -113,7 +113,8 @@ def _measurements(summaries, latitude_deg, white_noise_dps_rthz) -> _Measurement
     )
 
 
-def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDrift], use=(True, True), g_sensitivity_sd: float = 0.0):
+def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDrift], use=(True, True), g_sensitivity_sd: float = 0.0,
+                bias_epochs_s: tuple[float, ...] = ()):
     """The filter for g model pairs at once. Returns loglik (g,), snapshots after each lap, weights.
 
     State: u, v, then per axis: constant bias, temperature coefficient, random walk, g-sensitivity to
@@ -172,6 +173,9 @@ def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDr
             p[:, gm_cols, gm_cols] += gm_sd_flat**2 * (1.0 - phi**2)
             p[:, rw_cols[0], rw_cols[0]] += rw[0] * dt
             p[:, rw_cols[1], rw_cols[1]] += rw[1] * dt
+            if any(m.t[j - 1] < e <= m.t[j] for e in bias_epochs_s):
+                for axis in (0, 1):
+                    p[:, idx(axis, 0), idx(axis, 0)] += _PRIOR_BIAS_SD_DPS**2
         for axis in (0, 1):
             if not use[axis]:
                 continue
@@ -203,9 +207,13 @@ def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDr
 def heading_kalman(
     summaries: list[DwellSummary], latitude_deg: float, white_noise_dps_rthz: tuple[float, float],
     models: tuple[AxisDrift, AxisDrift] | None = None, g_sensitivity_sd_dps_per_g: float = 0.0,
+    bias_epochs_s: tuple[float, ...] = (),
 ) -> KalmanHeading:
     """Estimate after every lap. Drift models: each axis' grid scored by that axis' own likelihood, then
-    the joint filter over the best few pairs, averaged by likelihood (or the one pair given)."""
+    the joint filter over the best few pairs, averaged by likelihood (or the one pair given).
+    bias_epochs_s: times (the dwells' time base) after which the sensor was powered up again (a resumed
+    run): the constant biases get their prior variance back there, since a MEMS gyro's turn-on bias
+    differs from one power-up to the next."""
     if not summaries:
         raise ValueError("no dwell to estimate from")
     m = _measurements(summaries, latitude_deg, white_noise_dps_rthz)
@@ -215,11 +223,12 @@ def heading_kalman(
         grid = drift_grid()
         top = []
         for axis in (0, 1):
-            ll, _, _ = _run_filter(m, grid, grid, use=(axis == 0, axis == 1), g_sensitivity_sd=g_sensitivity_sd_dps_per_g)
+            ll, _, _ = _run_filter(m, grid, grid, use=(axis == 0, axis == 1), g_sensitivity_sd=g_sensitivity_sd_dps_per_g,
+                                   bias_epochs_s=bias_epochs_s)
             top.append([grid[i] for i in np.argsort(ll)[::-1][:TOP_MODELS_PER_AXIS]])
         pairs_x = [a for a in top[0] for _ in top[1]]
         pairs_y = [b for _ in top[0] for b in top[1]]
-    loglik, snaps, weights = _run_filter(m, pairs_x, pairs_y, g_sensitivity_sd=g_sensitivity_sd_dps_per_g)
+    loglik, snaps, weights = _run_filter(m, pairs_x, pairs_y, g_sensitivity_sd=g_sensitivity_sd_dps_per_g, bias_epochs_s=bias_epochs_s)
     laps, heads, sigmas = [], [], []
     for lap, x, p, ll in snaps:
         hd, sd = _heading(*_model_average(x, p, ll))

@@ -23,10 +23,12 @@ MIN_DWELL_S = 1.0
 
 
 def estimate_kalman(
-    dwells, latitude_deg: float, accel_model: AccelTemperatureModel, g_sensitivity_dps_per_g: float | None = None
+    dwells, latitude_deg: float, accel_model: AccelTemperatureModel, g_sensitivity_dps_per_g: float | None = None,
+    bias_epochs_s: tuple[float, ...] = (),
 ) -> HeadingResult:
     """g_sensitivity_dps_per_g: the gyro's data-sheet linear-acceleration sensitivity (prior s.d. of the
-    g-sensitivity nuisance); None means the MPU9250's 0.1 deg/s/g, said in the notes."""
+    g-sensitivity nuisance); None means the MPU9250's 0.1 deg/s/g, said in the notes. bias_epochs_s: the
+    recording's restarts (a resumed run), after which the gyro biases are estimated afresh."""
     dwells = list(dwells)
     if not dwells:
         raise MethodInputError("no dwell to estimate from")
@@ -50,14 +52,15 @@ def estimate_kalman(
     if g_sensitivity_dps_per_g is None:
         g_sensitivity_dps_per_g = MPU9250_G_SENSITIVITY_DPS_PER_G
         g_note = f"g-sensitivity prior: MPU9250 data sheet {MPU9250_G_SENSITIVITY_DPS_PER_G} deg/s/g (recording does not give {G_SENSITIVITY_KEY})"
-    k = heading_kalman(used, latitude_deg, noise, g_sensitivity_sd_dps_per_g=g_sensitivity_dps_per_g)
+    k = heading_kalman(used, latitude_deg, noise, g_sensitivity_sd_dps_per_g=g_sensitivity_dps_per_g, bias_epochs_s=tuple(bias_epochs_s))
     per_lap = []
     for lap in sorted({s.lap for s in summaries}):
         lap_used = [s for s in used if s.lap == lap]
         if len({round(s.yaw_deg % 360.0, 6) for s in lap_used}) < 3:
             per_lap.append(float("nan"))
             continue
-        per_lap.append(heading_kalman(lap_used, latitude_deg, noise, models=k.drift, g_sensitivity_sd_dps_per_g=g_sensitivity_dps_per_g).heading_deg[-1])
+        per_lap.append(heading_kalman(lap_used, latitude_deg, noise, models=k.drift, g_sensitivity_sd_dps_per_g=g_sensitivity_dps_per_g,
+                                      bias_epochs_s=tuple(bias_epochs_s)).heading_deg[-1])
     z = {(s.lap, s.position): m for s, m in zip(sorted(used, key=lambda s: s.t_mid_s), k.measurements_dps)}
     reports = tuple(
         PositionReport(s.lap, s.position, s.yaw_deg, float(z[(s.lap, s.position)][0]) if not r else float("nan"), r)
@@ -69,7 +72,7 @@ def estimate_kalman(
             f"{ax} floor {d.floor_dps:.2g} deg/s, rate random walk {d.rate_random_walk_dps_rts:.2g} deg/s/sqrt(s)"
             for ax, d in zip(("gx", "gy"), k.drift)
         ),
-    ) + ((g_note,) if g_note else ())
+    ) + ((g_note,) if g_note else ()) + ((f"gyro biases estimated afresh after {len(bias_epochs_s)} restart(s)",) if bias_epochs_s else ())
     return HeadingResult(
         method=METHOD_NAME,
         heading_deg=k.heading_deg[-1],

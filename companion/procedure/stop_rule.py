@@ -22,8 +22,9 @@ class StopDecision:
 class StopRule:
     def __init__(self, method: str, latitude_deg: float, accel_model: AccelTemperatureModel, collector, clock: Clock,
                  max_laps: int, target_sigma_deg: float | None = None, time_limit_s: float | None = None, on_decision=None,
-                 sensors: dict | None = None):
+                 sensors: dict | None = None, bias_epochs_s: tuple[float, ...] = ()):
         self.sensors = sensors
+        self.bias_epochs_s = tuple(bias_epochs_s)
         self.method, self.latitude_deg, self.accel_model = method, latitude_deg, accel_model
         self.collector, self.clock = collector, clock
         self.max_laps, self.target_sigma_deg, self.time_limit_s = max_laps, target_sigma_deg, time_limit_s
@@ -36,7 +37,8 @@ class StopRule:
         heading = sigma = None
         if self.target_sigma_deg is not None:
             try:
-                r = estimate_heading(self.method, self.collector.dwells, self.latitude_deg, self.accel_model, sensors=self.sensors)
+                r = estimate_heading(self.method, self.collector.dwells, self.latitude_deg, self.accel_model, sensors=self.sensors,
+                                     bias_epochs_s=self.bias_epochs_s)
                 heading, sigma = r.heading_deg, r.sigma_deg
             except MethodInputError:
                 pass

@@ -7,6 +7,7 @@ that crash; a partial lap loads and is reported.
 
 import gzip
 import io
+import json
 import math
 import zlib
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from companion.northfinding.dwell import Dwell
 from companion.recording.schema import (
     COLUMNS,
     META_FILE,
+    RESTARTS_FILE,
     SAMPLES_FILE,
     SAMPLES_FILE_GZ,
     RecordingMeta,
@@ -43,6 +45,7 @@ class Recording:
     accel_mps2: np.ndarray
     temp_c: np.ndarray
     warnings: tuple[str, ...]
+    restarts_after_s: tuple[float, ...] = ()
 
     @property
     def n_samples(self) -> int:
@@ -98,7 +101,33 @@ def read_recording(directory) -> Recording:
     for lap, n in rec.positions_per_lap_recorded().items():
         if n < meta.positions_per_lap:
             warnings.append(f"lap {lap} is partial: {n} of {meta.positions_per_lap} positions recorded")
-    return Recording(**{**rec.__dict__, "warnings": tuple(warnings)})
+    return Recording(**{**rec.__dict__, "warnings": tuple(warnings), "restarts_after_s": _read_restarts(directory / RESTARTS_FILE)})
+
+
+def _read_restarts(path: Path) -> tuple[float, ...]:
+    """restarts.jsonl: one {"after_t_s": t} per resumed run (samples after t come from a new power-up)."""
+    if not path.exists():
+        return ()
+    out = []
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RecordingFormatError(f"{path}: unreadable: {exc}") from None
+    lines = text.split("\n")
+    for i, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            d = json.loads(line)
+            t = float(d["after_t_s"])
+        except (ValueError, TypeError, KeyError) as exc:
+            if i == len(lines):
+                break
+            raise RecordingFormatError(f"{path}: line {i}: expected {{\"after_t_s\": <seconds>}}: {exc}") from None
+        if not math.isfinite(t):
+            raise RecordingFormatError(f"{path}: line {i}: after_t_s must be finite, got {t!r}")
+        out.append(t)
+    return tuple(out)
 
 
 def read_samples_file(path) -> list[Dwell]:

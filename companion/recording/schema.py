@@ -10,6 +10,7 @@ FORMAT_VERSION = 1
 META_FILE = "recording.yaml"
 SAMPLES_FILE = "samples.csv"
 MISSING_FILE = "missing-positions.jsonl"
+RESTARTS_FILE = "restarts.jsonl"
 SAMPLES_FILE_GZ = "samples.csv.gz"
 COLUMNS = (
     "t_s", "lap", "position", "yaw_deg",

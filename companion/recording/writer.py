@@ -18,6 +18,7 @@ from companion.recording.schema import (
     COLUMNS,
     META_FILE,
     MISSING_FILE,
+    RESTARTS_FILE,
     SAMPLES_FILE,
     SAMPLES_FILE_GZ,
     RecordingMeta,
@@ -116,6 +117,10 @@ class RecordingWriter:
         self._keys = {(d.lap, d.position) for d in rec.dwells()}
         self._last_t = float(rec.t_s[-1]) if rec.n_samples else -np.inf
         self.rows_written = rec.n_samples
+        with open(directory / RESTARTS_FILE, "a", encoding="utf-8") as f:
+            f.write(json.dumps({"after_t_s": self._last_t if rec.n_samples else 0.0}) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
         return self
 
     def write_missing(self, lap: int, position: int, yaw_deg: float, reason: str) -> None:

@@ -574,7 +574,13 @@ class NorthFinderService:
             if d.sigma_deg is not None:
                 self.statustext(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg")
 
-        stop = StopRule(method, latitude, self.accel_model, collector, self.clock, laps, target, limit, decided, sensors=sensors)
+        epochs = ()
+        if point is not None:
+            from companion.recording.reader import read_recording as _read
+
+            epochs = _read(out).restarts_after_s + (point.last_t_s,)
+        stop = StopRule(method, latitude, self.accel_model, collector, self.clock, laps, target, limit, decided, sensors=sensors,
+                        bias_epochs_s=epochs)
         stop.started_s -= base_acquisition_s
         self.set_state("acquiring" if point is not None else "leveling")
         try:
@@ -604,7 +610,8 @@ class NorthFinderService:
             from companion.recording.reader import read_recording
 
             recorded = read_recording(out)
-            result = estimate_heading(method, recorded.dwells(), latitude, self.accel_model, self.config.pipeline, sensors=recorded.meta.sensors)
+            result = estimate_heading(method, recorded.dwells(), latitude, self.accel_model, self.config.pipeline, sensors=recorded.meta.sensors,
+                                      bias_epochs_s=recorded.restarts_after_s)
         except MethodInputError as exc:
             return self._failed(f"no estimate: {exc}", out, cmd.MAV_RESULT_FAILED)
         if result.sigma_deg is None or not math.isfinite(result.heading_deg):

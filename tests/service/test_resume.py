@@ -75,7 +75,9 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
         assert out["recording"] == str(run_dir)
         assert read_journal(run_dir).state == "done" and len(after) == 34
         assert np.all(np.diff(rec.t_s) > 0)
-        again = estimate_heading("kalman", after, rec.meta.latitude_deg, load_accel_calibration(), sensors=rec.meta.sensors)
+        assert len(rec.restarts_after_s) == 1 and rec.restarts_after_s[0] == pytest.approx(before[-1].t_s[-1])
+        again = estimate_heading("kalman", after, rec.meta.latitude_deg, load_accel_calibration(), sensors=rec.meta.sensors,
+                                 bias_epochs_s=rec.restarts_after_s)
         assert again.heading_deg == pytest.approx(out["heading_deg"], abs=1e-9)
         assert again.sigma_deg == pytest.approx(out["sigma_deg"], abs=1e-9)
     else:
