@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 from typing import Callable
 
 from companion.config import ServiceConfig
+from companion.exceptions import SensorError
 from companion.procedure.ports import Clock, Imu
 from companion.procedure.turntable import Turntable
 
@@ -71,6 +72,9 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None, resto
     from companion.hardware.rig import open_pi_buses, open_rig
 
     clock = MonotonicClock()
-    hw = open_rig(config.rig, open_pi_buses(config.rig), clock)
+    try:
+        hw = open_rig(config.rig, open_pi_buses(config.rig), clock)
+    except (OSError, ImportError) as exc:
+        raise SensorError(f"{config.source}: cannot open the rig's devices ({exc}); `north-finder hw-check` lists each one") from None
     return ConfiguredRig("pi", clock, hw.imu, hw.turntable(clock, pr.release_coils_when_dwelling, pr.settle_s), config.rig.sensors_metadata(),
                          None, hardware=hw)

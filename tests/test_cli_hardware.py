@@ -72,3 +72,16 @@ def test_a_corrupt_calibration_is_named_and_the_previous_good_one_used(tmp_path,
     out.write_text("format: north-finder-accel-calibration\nversion: 1\noffset_slope_g_per_c: [oops]\n")
     model = load_accel_calibration(out)
     assert model == truth and "accel.yaml" in caplog.text and "previous good" in caplog.text
+
+
+def test_the_pi_config_without_the_devices_fails_with_clear_messages(capsys):
+    """On a machine without /dev/i2c-1, spidev or gpiochip: hw-check names each device, run and
+    setup-autopilot fail with a message, never a traceback."""
+    cfg = str(shipped_config_dir() / "pi.yaml")
+    assert main(["hw-check", "--config", cfg]) == 3
+    out = capsys.readouterr().out
+    assert "FAIL gyro: /dev/i2c-1" in out and "/dev/gpiochip0 lines" in out
+    assert main(["run", "--config", cfg]) == 2
+    assert "hw-check" in capsys.readouterr().err
+    assert main(["setup-autopilot", "--config", cfg]) == 2
+    assert "service.link" in capsys.readouterr().err

@@ -25,11 +25,13 @@ class CheckLine:
     detail: str
 
 
-def _attempt(part: str, action: Callable[[], str]) -> CheckLine:
+def _attempt(part: str, where: str, action: Callable[[], str]) -> CheckLine:
     try:
         return CheckLine(part, True, action())
-    except (NorthFinderError, OSError, ImportError, ValueError) as exc:
+    except NorthFinderError as exc:
         return CheckLine(part, False, f"{type(exc).__name__}: {exc}")
+    except (OSError, ImportError, ValueError) as exc:
+        return CheckLine(part, False, f"{where}: {type(exc).__name__}: {exc}")
 
 
 def hw_check(settings: RigSettings, clock: Clock, open_i2c: Callable[[], object], open_accel_bus: Callable[[], object],
@@ -57,8 +59,8 @@ def hw_check(settings: RigSettings, clock: Clock, open_i2c: Callable[[], object]
         return (f"{dev.where}: ids {' '.join(f'0x{i:02X}' for i in ids)}; {SAMPLES} samples, mean {np.round(g, 4).tolist()} g "
                 f"(|a| = {np.linalg.norm(g):.4f} g), temperature {reads[-1].temp_c:.1f} degC")
 
-    lines.append(_attempt("gyro", gyro))
-    lines.append(_attempt("accelerometer", accel))
+    lines.append(_attempt("gyro", f"/dev/i2c-{settings.gyro.i2c_bus}", gyro))
+    lines.append(_attempt("accelerometer", settings.accel.where, accel))
     for wiring in (settings.roll, settings.pitch, settings.yaw):
         def wiggle(w=wiring) -> str:
             motor = GpioStepper(open_lines(w), w, clock)
@@ -68,5 +70,5 @@ def hw_check(settings: RigSettings, clock: Clock, open_i2c: Callable[[], object]
             finally:
                 motor.close()
             return f"{w.chip} lines {list(w.lines)}: {WIGGLE_STEPS} steps forward and back, coils released (watch it move)"
-        lines.append(_attempt(f"stepper {wiring.name}", wiggle))
+        lines.append(_attempt(f"stepper {wiring.name}", f"{wiring.chip} lines {list(wiring.lines)}", wiggle))
     return lines

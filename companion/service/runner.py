@@ -106,7 +106,7 @@ def open_link(config, clock, true_yaw_deg: float = 0.0, with_ground_station: boo
                 pollers = (autopilot.poll, _scripted_gcs(gcs, clock.monotonic_s(), sa))
         else:
             link = MavlinkLink(sv.link, 1, sv.component_id, sv.signing_key, baud=sv.baud, clock=clock)
-    except OSError as exc:
+    except (OSError, ImportError) as exc:
         raise ConfigError(f"{config.source}: service.link {sv.link!r}: {exc}") from None
     return link, autopilot, gcs, pollers
 
