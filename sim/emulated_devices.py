@@ -132,8 +132,7 @@ class EmulatedAdxl355(_FaultyDevice):
         self.regs[adx.POWER_CTL] = adx.STANDBY
 
     def set_ids(self, devid_ad: int, devid_mst: int, partid: int) -> None:
-        self._ids = (devid_ad, devid_mst, partid)
-        self.regs[adx.DEVID_AD], self.regs[adx.DEVID_MST], self.regs[adx.PARTID] = self._ids
+        self.regs[adx.DEVID_AD], self.regs[adx.DEVID_MST], self.regs[adx.PARTID] = devid_ad, devid_mst, partid
 
     def _write(self, reg: int, value: int) -> None:
         self.writes.append((reg, value))

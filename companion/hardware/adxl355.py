@@ -113,6 +113,11 @@ class I2cTransport:
         self.bus.write_byte_data(self.address, reg, value & 0xFF)
 
 
+def transport_for(settings: Adxl355Settings, bus):
+    """The register transport the settings ask for, over an opened bus object."""
+    return SpiTransport(bus) if settings.transport == "spi" else I2cTransport(bus, settings.i2c_address)
+
+
 @dataclass(frozen=True)
 class AccelSample:
     """Chip-frame specific force (g), raw counts and temperature (degC) of one read."""

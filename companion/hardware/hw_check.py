@@ -8,7 +8,7 @@ from typing import Callable
 import numpy as np
 
 from companion.exceptions import NorthFinderError
-from companion.hardware.adxl355 import Adxl355, I2cTransport, SpiTransport
+from companion.hardware.adxl355 import Adxl355, transport_for
 from companion.hardware.gpio_stepper import GpioStepper
 from companion.hardware.mpu9250 import Mpu9250
 from companion.hardware.settings import RigSettings
@@ -49,7 +49,7 @@ def hw_check(settings: RigSettings, clock: Clock, open_i2c: Callable[[], object]
     def accel() -> str:
         a = settings.accel
         bus = open_accel_bus()
-        dev = Adxl355(SpiTransport(bus) if a.transport == "spi" else I2cTransport(bus, a.i2c_address), a, clock)
+        dev = Adxl355(transport_for(a, bus), a, clock)
         ids = dev.open()
         reads = []
         for _ in range(SAMPLES):

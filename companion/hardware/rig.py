@@ -6,7 +6,7 @@ gpiod) and the register-level emulations (sim/emulated_rig.py).
 
 from dataclasses import dataclass, field
 
-from companion.hardware.adxl355 import Adxl355, I2cTransport, SpiTransport
+from companion.hardware.adxl355 import Adxl355, transport_for
 from companion.hardware.axes import mounting_matrix
 from companion.hardware.gpio_stepper import GpioStepper, request_stepper_lines
 from companion.hardware.mpu9250 import Mpu9250
@@ -51,8 +51,7 @@ class HardwareRig:
 def open_rig(settings: RigSettings, buses: RigBuses, clock: Clock, open_devices: bool = True) -> HardwareRig:
     gyro = Mpu9250(buses.i2c, settings.gyro, clock)
     a = settings.accel
-    transport = SpiTransport(buses.accel) if a.transport == "spi" else I2cTransport(buses.accel, a.i2c_address)
-    accel = Adxl355(transport, a, clock)
+    accel = Adxl355(transport_for(a, buses.accel), a, clock)
     if open_devices:
         gyro.open()
         accel.open()
@@ -61,25 +60,32 @@ def open_rig(settings: RigSettings, buses: RigBuses, clock: Clock, open_devices:
     return HardwareRig(gyro, accel, imu, steppers, buses)
 
 
-def open_pi_buses(settings: RigSettings) -> RigBuses:
-    """Open /dev/i2c-N, /dev/spidevB.D (mode 0) and the GPIO lines. Only on the Pi."""
+def open_i2c(bus: int):
+    """/dev/i2c-<bus> (smbus2). Only on the Pi."""
     import smbus2
 
-    i2c = smbus2.SMBus(settings.gyro.i2c_bus)
-    closers = [i2c.close]
-    a = settings.accel
-    if a.transport == "spi":
-        import spidev
+    return smbus2.SMBus(bus)
 
-        spi = spidev.SpiDev()
-        spi.open(a.spi_bus, a.spi_device)
-        spi.mode = 0
-        spi.max_speed_hz = a.spi_speed_hz
-        accel_bus = spi
-        closers.append(spi.close)
-    else:
-        accel_bus = i2c if a.i2c_bus == settings.gyro.i2c_bus else smbus2.SMBus(a.i2c_bus)
-        if accel_bus is not i2c:
-            closers.append(accel_bus.close)
+
+def open_accel_bus(settings: RigSettings, i2c=None):
+    """The accelerometer's bus: /dev/spidevB.D in mode 0 at the configured clock, or its I2C bus (the
+    gyro's `i2c` when they share one)."""
+    a = settings.accel
+    if a.transport == "i2c":
+        return i2c if i2c is not None and a.i2c_bus == settings.gyro.i2c_bus else open_i2c(a.i2c_bus)
+    import spidev
+
+    spi = spidev.SpiDev()
+    spi.open(a.spi_bus, a.spi_device)
+    spi.mode = 0
+    spi.max_speed_hz = a.spi_speed_hz
+    return spi
+
+
+def open_pi_buses(settings: RigSettings) -> RigBuses:
+    """Open /dev/i2c-N, the accelerometer's bus and the GPIO lines. Only on the Pi."""
+    i2c = open_i2c(settings.gyro.i2c_bus)
+    accel_bus = open_accel_bus(settings, i2c)
+    closers = [i2c.close] + ([accel_bus.close] if accel_bus is not i2c else [])
     lines = [request_stepper_lines(w) for w in (settings.roll, settings.pitch, settings.yaw)]
     return RigBuses(i2c, accel_bus, *lines, closers=closers)

@@ -49,10 +49,20 @@ def _key() -> str:
     return hashlib.sha256((_xml_text() + getattr(pymavlink, "__version__", "") + str(_pymavlink_xml_dir())).encode()).hexdigest()[:16]
 
 
+def _fallback_root() -> Path:
+    return Path(tempfile.gettempdir()) / f"north-finder-mavlink-{os.getuid()}"
+
+
+def _built(target: Path) -> bool:
+    """The generated module and its byte code are both there."""
+    return target.exists() and Path(importlib.util.cache_from_source(str(target))).exists()
+
+
 def _cached_target() -> Path | None:
-    for root in (_cache_root(), Path(tempfile.gettempdir()) / f"north-finder-mavlink-{os.getuid()}"):
-        target = root / _key() / f"{DIALECT}.py"
-        if target.exists() and Path(importlib.util.cache_from_source(str(target))).exists():
+    key = _key()
+    for root in (_cache_root(), _fallback_root()):
+        target = root / key / f"{DIALECT}.py"
+        if _built(target):
             return target
     return None
 
@@ -64,14 +74,14 @@ def generate(out_dir: Path | None = None) -> Path:
     key = _key()
     target_dir = Path(out_dir) if out_dir is not None else _cache_root() / key
     target = target_dir / f"{DIALECT}.py"
-    if target.exists() and Path(importlib.util.cache_from_source(str(target))).exists():
+    if _built(target):
         return target
     try:
         target_dir.mkdir(parents=True, exist_ok=True)
     except OSError:
-        target_dir = Path(tempfile.gettempdir()) / f"north-finder-mavlink-{os.getuid()}" / key
+        target_dir = _fallback_root() / key
         target = target_dir / f"{DIALECT}.py"
-        if target.exists() and Path(importlib.util.cache_from_source(str(target))).exists():
+        if _built(target):
             return target
         target_dir.mkdir(parents=True, exist_ok=True)
     text = _xml_text()
