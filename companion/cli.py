@@ -216,24 +216,10 @@ def _cmd_hw_check(args) -> int:
     if config.hardware == "pi":
         from companion.hardware.clock import MonotonicClock
         from companion.hardware.gpio_stepper import request_stepper_lines
+        from companion.hardware.rig import open_accel_bus, open_i2c
 
-        def open_i2c():
-            import smbus2
-            return smbus2.SMBus(settings.gyro.i2c_bus)
-
-        def open_accel():
-            a = settings.accel
-            if a.transport == "i2c":
-                import smbus2
-                return smbus2.SMBus(a.i2c_bus)
-            import spidev
-            spi = spidev.SpiDev()
-            spi.open(a.spi_bus, a.spi_device)
-            spi.mode = 0
-            spi.max_speed_hz = a.spi_speed_hz
-            return spi
-
-        lines = hw_check(settings, MonotonicClock(), open_i2c, open_accel, request_stepper_lines)
+        lines = hw_check(settings, MonotonicClock(), lambda: open_i2c(settings.gyro.i2c_bus), lambda: open_accel_bus(settings),
+                         request_stepper_lines)
     elif config.hardware == "emulated":
         from sim.emulated_rig import emulated_buses
         from sim.world import SimWorld
@@ -321,7 +307,7 @@ def _cmd_run(args) -> int:
     once = args.once or config.service.exit_after_alignment
     limit_s = (config.procedure.time_limit_s or 86400.0) + 3600.0 if once else None
     try:
-        service.serve(until=(lambda s: bool(s.outcomes) and s._pending_confirm is None) if once else None, max_s=limit_s)
+        service.serve(until=(lambda s: s.alignment_done()) if once else None, max_s=limit_s)
     finally:
         bundle.close()
     wall = time.perf_counter() - t0

@@ -64,6 +64,7 @@ PARAMS = (
     ParamSpec("NF_ON_DISTURB", "on_disturbance", MAV_PARAM_TYPE_INT32, 0, 1, "armed or moved mid-run: 0 abort, 1 pause"),
 )
 BY_NAME = {p.name: p for p in PARAMS}
+PARAM_INDEX = {p.name: i for i, p in enumerate(PARAMS)}
 assert all(len(p.name) <= 16 for p in PARAMS)
 assert {p.field for p in PARAMS} == {f.name for f in fields(ServiceParams)}
 

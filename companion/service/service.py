@@ -38,11 +38,13 @@ from companion.procedure.north_finding_run import run_acquisition
 from companion.procedure.stop_rule import StopRule
 from companion.procedure.turntable import Turntable
 from companion.recording.journal import JournalEntry, update_journal
+from companion.recording.reader import read_recording
 from companion.service import commands as cmd
 from companion.service import injection
 from companion.service.guards import ChunkedImu, GuardedStepper
 from companion.service.params import (
     BY_NAME,
+    PARAM_INDEX,
     PARAMS,
     ServiceParams,
     param_value,
@@ -112,18 +114,16 @@ class NorthFinderService:
         self.cancel_requested = False
         self.running = False
         self.carried: CarriedHeading | None = None
-        self.aligned_at_s: float | None = None
         self.reset_counter = 0
         self.ekf_has_our_yaw = False
         self.outcomes: list[AlignmentOutcome] = []
-        self.injected = 0
         self.px4_command_ok: bool | None = None
         self._next_heartbeat_s = self.started_s
         self._next_status_s = self.started_s
         self._next_progress_s = self.started_s
         self._next_inject_s = self.started_s
         self._last_alive = False
-        self._boots_seen = 0
+        self._heard_before = False
         self._pending_confirm: dict | None = None
         self._reboot_handled = 0
         self.remeasured = 0
@@ -134,11 +134,9 @@ class NorthFinderService:
         self._autopilot_found = False
         self.autopilot_param_problems: dict[str, float] = {}
         self._last_end_s = 0.0
-        self._resume_state = "acquiring"
         self._guards = tuple(GuardedStepper(m, self._permit_motion, STEPPER_CHUNK) for m in (rig.turntable.roll, rig.turntable.pitch, rig.turntable.yaw))
         self.turntable = Turntable(*self._guards, clock, rig.turntable.release_coils_when_dwelling, settle_s=rig.turntable.settle_s)
         self.imu = ChunkedImu(rig.imu, settings.poll_interval_s, self.poll, self._disturbed_since, clock)
-        self.imu_before = self._wait_still
 
     # ---- events and messages -------------------------------------------------------------------
     def _event(self, text: str) -> None:
@@ -165,6 +163,10 @@ class NorthFinderService:
             log.info("state_change from=%s to=%s laps_done=%d progress=%d run=%s", self.state, state, self.laps_done, self.progress,
                      self._journal_out.name if self._journal_out is not None else "-")
             self.state = state
+
+    def alignment_done(self, count: int = 1) -> bool:
+        """`count` alignments have ended and the last one's acceptance check is over."""
+        return len(self.outcomes) >= count and self._pending_confirm is None
 
     # ---- the loop ------------------------------------------------------------------------------
     def poll(self) -> None:
@@ -295,8 +297,8 @@ class NorthFinderService:
         name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
         name = name.rstrip("\x00")
         if t == "PARAM_REQUEST_READ":
-            index = msg.param_index if 0 <= msg.param_index < len(PARAMS) else [p.name for p in PARAMS].index(name) if name in BY_NAME else -1
-            if index >= 0:
+            index = msg.param_index if 0 <= msg.param_index < len(PARAMS) else PARAM_INDEX.get(name)
+            if index is not None:
                 self.link.send(self._param_msg(index))
             return
         if not self._allowed(msg):
@@ -305,7 +307,7 @@ class NorthFinderService:
         if name not in BY_NAME:
             self.statustext(MAV_SEVERITY_WARNING, f"NF: unknown parameter {name[:16]}")
             return
-        index = [p.name for p in PARAMS].index(name)
+        index = PARAM_INDEX[name]
         try:
             new = with_param(self.params, name, float(msg.param_value))
         except ValueError as exc:
@@ -328,10 +330,10 @@ class NorthFinderService:
     # ---- periodic output -----------------------------------------------------------------------
     def _periodic(self, now: float) -> None:
         alive = self.vehicle.link_alive(now)
-        if alive and not self._last_alive and self.vehicle.last_heartbeat_s is not None and self._boots_seen:
-            self._event("autopilot link back")
         if alive and not self._last_alive:
-            self._boots_seen += 1
+            if self._heard_before:
+                self._event("autopilot link back")
+            self._heard_before = True
         if not alive and self._last_alive:
             self._event("autopilot heartbeat lost")
         if self.vehicle.reboots != self._reboot_handled:
@@ -389,7 +391,6 @@ class NorthFinderService:
                 self.link.send(injection.odometry(self.mav, usec, heading, sigma, self.reset_counter))
             else:
                 self.link.send(injection.external_attitude_command(self.mav, v.sysid, v.compid or 1, heading, sigma))
-            self.injected += 1
         if now - self._next_inject_s > 1.0:
             self._next_inject_s = now
 
@@ -440,18 +441,17 @@ class NorthFinderService:
     def _wait(self, ready: Callable[[float], bool], what: str) -> None:
         """Poll until ready(now); abort on cancel, on arming (abort policy) or after link_loss_abort_s."""
         started = self.clock.monotonic_s()
-        paused = False
+        resume_state = None
         while True:
             self._check_abort()
             now = self.clock.monotonic_s()
             if ready(now):
-                if paused:
-                    self.set_state(self._resume_state)
+                if resume_state is not None:
+                    self.set_state(resume_state)
                     self._event(f"resumed after {now - started:.0f} s ({what})")
                 return
-            if not paused:
-                paused = True
-                self._resume_state = self.state
+            if resume_state is None:
+                resume_state = self.state
                 self.set_state("paused")
                 self._event(f"paused: {what}")
             if now - started > self.settings.link_loss_abort_s:
@@ -485,7 +485,7 @@ class NorthFinderService:
         if not self.params.auto_align or self.running or self.pending_start is not None:
             return False
         now = self.clock.monotonic_s()
-        if self.aligned_at_s is not None and now - self.aligned_at_s < self.params.fresh_heading_s:
+        if self.carried is not None and now - self.carried.aligned_at_s < self.params.fresh_heading_s:
             return False
         if self.outcomes and not self.outcomes[-1].ok and now - self._last_end_s < self.params.stationary_s:
             return False
@@ -516,11 +516,9 @@ class NorthFinderService:
             return self._failed(f"method paper needs the paper schedule, config has {schedule.name}", None, cmd.MAV_RESULT_DENIED)
         collector = DwellCollector()
         if resume is not None:
-            out, point = resume
+            out, point, earlier = resume
             self.link.start_tlog(out / TLOG_FILE)
-            from companion.recording.reader import read_recording
-
-            collector.dwells.extend(read_recording(out).dwells())
+            collector.dwells.extend(earlier.dwells())
             self.statustext(MAV_SEVERITY_NOTICE, f"NF: run resumed at lap {point.lap} position {point.position}")
         else:
             out = _new_run_dir(self.recordings_dir)
@@ -574,11 +572,7 @@ class NorthFinderService:
             if d.sigma_deg is not None:
                 self.statustext(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg")
 
-        epochs = ()
-        if point is not None:
-            from companion.recording.reader import read_recording as _read
-
-            epochs = _read(out).restarts_after_s + (point.last_t_s,)
+        epochs = earlier.restarts_after_s + (point.last_t_s,) if point is not None else ()
         stop = StopRule(method, latitude, self.accel_model, collector, self.clock, laps, target, limit, decided, sensors=sensors,
                         bias_epochs_s=epochs)
         stop.started_s -= base_acquisition_s
@@ -607,8 +601,6 @@ class NorthFinderService:
         self._close_journal(out, "done", stop.last.reason if stop.last else "")
         self.tilt_deg = (run.leveling.roll_deg, run.leveling.pitch_deg)
         try:
-            from companion.recording.reader import read_recording
-
             recorded = read_recording(out)
             result = estimate_heading(method, recorded.dwells(), latitude, self.accel_model, self.config.pipeline, sensors=recorded.meta.sensors,
                                       bias_epochs_s=recorded.restarts_after_s)
@@ -620,7 +612,6 @@ class NorthFinderService:
         now = self.clock.monotonic_s()
         replacing = self.ekf_has_our_yaw
         self.carried = CarriedHeading(vehicle_heading, result.sigma_deg, now)
-        self.aligned_at_s = now
         self.reset_counter += 1
         self._next_inject_s = now
         if replacing and self.settings.autopilot == "ardupilot":
@@ -631,12 +622,8 @@ class NorthFinderService:
         self._ack(cmd.MAV_RESULT_ACCEPTED, 100, int(round(vehicle_heading * 100)))
         self.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {vehicle_heading:.2f} +- {result.sigma_deg:.2f} deg")
         self._event(f"stopped: {stop.last.reason if stop.last else ''}")
-        truth = None
-        if self.rig.truth_heading_deg is not None:
-            from companion.recording.reader import read_recording
-
-            t = read_recording(out).meta.truth_heading_deg
-            truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
+        t = recorded.meta.truth_heading_deg
+        truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
         return AlignmentOutcome(True, vehicle_heading, result.sigma_deg, result, stop.last.reason if stop.last else "", out, truth_heading_deg=truth)
 
     def _close_journal(self, out, state: str, reason: str) -> None:
@@ -703,7 +690,6 @@ class NorthFinderService:
             return
         from companion.procedure.leveling import LevelingResult
         from companion.procedure.north_finding_run import ResumePoint
-        from companion.recording.reader import read_recording
 
         rec = read_recording(directory)
         dwells = rec.dwells()
@@ -717,9 +703,9 @@ class NorthFinderService:
         self.journal = replace(e, next_lap=nxt[0], next_position=nxt[1], last_t_s=last_t)
         point = ResumePoint(nxt[0], nxt[1], (e.level_roll_index, e.level_pitch_index), last_t, gap,
                             LevelingResult(e.last_tilt_deg[0], e.last_tilt_deg[1], 0, 0, 0))
-        self._event(f"resuming {directory.name} after {gap:.1f} s at lap {e.next_lap} position {e.next_position}")
+        self._event(f"resuming {directory.name} after {gap:.1f} s at lap {nxt[0]} position {nxt[1]}")
         self.requester = None
-        self.run_alignment(cmd.StartRequest(e.laps, e.target_sigma_deg, e.method, e.time_limit_s, f"{e.source} (resumed)"), (directory, point))
+        self.run_alignment(cmd.StartRequest(e.laps, e.target_sigma_deg, e.method, e.time_limit_s, f"{e.source} (resumed)"), (directory, point, rec))
 
     def _failed(self, reason: str, out, result: int) -> AlignmentOutcome:
         self.set_state("failed")
@@ -775,7 +761,7 @@ class _StateImu:
         self.sample_rate_hz = imu.sample_rate_hz
 
     def acquire(self, n_samples: int):
-        self._service.imu_before()
+        self._service._wait_still()
         if n_samples == self._dwell_samples:
             if self._service.state == "leveling":
                 self._service.set_state("acquiring")

@@ -29,7 +29,7 @@ def bundle(tmp_path, **kw):
 
 def finished(s):
     """One alignment done and its acceptance check over."""
-    return bool(s.outcomes) and s._pending_confirm is None
+    return s.alignment_done()
 
 
 def serve_until(b, cond, max_s=3600.0):

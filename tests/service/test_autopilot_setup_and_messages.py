@@ -45,7 +45,7 @@ def test_a_rebooted_autopilot_takes_our_yaw_again(tmp_path):
     b = bundle(tmp_path)
     try:
         after(b, 1.0, lambda now: b.ground_station.start(laps=1))
-        serve_until(b, lambda s: bool(s.outcomes) and s._pending_confirm is None)
+        serve_until(b, lambda s: s.alignment_done())
         after(b, 5.0, lambda now: b.autopilot.reboot(now))
         serve_until(b, lambda s: False, max_s=30.0)
         assert b.autopilot.boots == 2 and b.autopilot.ekf.aligned

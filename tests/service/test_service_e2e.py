@@ -150,7 +150,7 @@ def test_a_second_alignment_resets_the_ekf_yaw(svc):
     after(svc, 1.0, lambda now: svc.ground_station.start(laps=1))
     serve_until(svc, finished)
     svc.ground_station.start(laps=1)
-    serve_until(svc, lambda s: len(s.outcomes) == 2 and s._pending_confirm is None)
+    serve_until(svc, lambda s: s.alignment_done(2))
     cmds = [(c, p) for _, c, p in svc.autopilot.log.commands if c == 42007]
     assert cmds == [(42007, 2.0), (42007, 1.0)]
     second = svc.service.outcomes[-1]
