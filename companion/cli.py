@@ -6,6 +6,7 @@ Exit status: 0 success, 2 bad input or a failed procedure (message on stderr nam
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -42,7 +43,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--profile", help="override simulation.profile (noise profile name or YAML path)")
     run.add_argument("--out", help="directory for this service's run-* recordings (default: the config's recordings_dir)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    run.add_argument("--once", action="store_true", help="end after the first alignment also on a real link")
+    run.add_argument("--once", action="store_true",
+                     help="one alignment only: no further automatic or commanded alignment; the heading is then injected until stopped (or --inject-for)")
+    run.add_argument("--inject-for", type=float, metavar="S",
+                     help="after the alignment, keep carrying and injecting for S seconds of service time, then stop (saying so)")
     run.set_defaults(func=_cmd_run)
 
     sim = sub.add_parser("simulate", help="write a simulated recording (format v1) with known truth")
@@ -277,7 +281,10 @@ def _cmd_simulate(args) -> int:
 
 def _cmd_run(args) -> int:
     """The service: align when triggered (ground station or automatic), inject, confirm. With
-    `service.link: sim` it ends after the first alignment; with a real link it serves until stopped."""
+    `service.link: sim` it ends after the first alignment; with a real link it serves until stopped.
+    --once: one alignment, then the carried heading is injected until stopped (or for --inject-for s)."""
+    from dataclasses import replace
+
     from companion.config import load_config
     from companion.service.runner import build_service
 
@@ -286,9 +293,9 @@ def _cmd_run(args) -> int:
         raise NorthFinderError(f"--profile applies to a simulated rig; {config.source} has hardware: {config.hardware}")
     if args.laps is not None:
         _check_positive(args.laps, "--laps")
+    if args.inject_for is not None and not (math.isfinite(args.inject_for) and args.inject_for >= 0):
+        raise NorthFinderError(f"--inject-for must be a number of seconds >= 0, got {args.inject_for!r}")
     if args.out:
-        from dataclasses import replace
-
         config = replace(config, recordings_dir=Path(args.out))
     events = [] if args.json else None
 
@@ -302,17 +309,44 @@ def _cmd_run(args) -> int:
     service = bundle.service
     import signal
 
-    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
+    def stop(signum, frame):
+        """First SIGTERM / Ctrl-C: stop at the next safe point (journal `stopped`, resumable); second: now."""
+        if service.stop_requested:
+            sys.exit(128 + signum)
+        service.request_stop(signal.Signals(signum).name)
+
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, stop)
     t0 = time.perf_counter()
-    once = args.once or config.service.exit_after_alignment
+    once = args.once or args.inject_for is not None or config.service.exit_after_alignment
     limit_s = (config.procedure.time_limit_s or 86400.0) + 3600.0 if once else None
+    def stopped() -> int:
+        show(f"stopped by {service.stop_requested}")
+        return 128 + int(getattr(signal, service.stop_requested, signal.SIGTERM))
+
     try:
         service.serve(until=(lambda s: s.alignment_done()) if once else None, max_s=limit_s)
+        if service.stop_requested:
+            return stopped()
+        if not service.outcomes:
+            raise NorthFinderError(f"no alignment within {limit_s:g} s of service time: the vehicle was never disarmed and still, and no start command came")
+        code = _report_run(args, bundle, events, time.perf_counter() - t0)
+        if code == 0 and (args.once or args.inject_for):
+            service.single_alignment = True
+            until = None if args.inject_for is None else args.inject_for
+            show("injecting the carried heading " + ("until stopped (Ctrl-C or SIGTERM)" if until is None else f"for {until:g} s")
+                 + "; no further alignment")
+            service.serve(max_s=until)
+            if service.stop_requested:
+                return stopped()
+        return code
     finally:
+        service.shutdown(service.stop_requested or "done")
         bundle.close()
-    wall = time.perf_counter() - t0
-    if not service.outcomes:
-        raise NorthFinderError(f"no alignment within {limit_s:g} s of service time: the vehicle was never disarmed and still, and no start command came")
+
+
+def _report_run(args, bundle, events, wall_s: float) -> int:
+    service = bundle.service
     outcome = service.outcomes[-1]
     virtual_h = (service.clock.monotonic_s() - service.started_s) / 3600.0
     if not outcome.ok:
@@ -331,7 +365,7 @@ def _cmd_run(args) -> int:
         extra["events"] = events
         _print_result(outcome.result, outcome.truth_heading_deg if service.params.mount_yaw_deg == 0 else None, True, extra)
         return 0
-    print(f"{virtual_h:.2f} h of service time in {wall:.1f} s; recording {outcome.recording}; stopped: {outcome.reason}")
+    print(f"{virtual_h:.2f} h of service time in {wall_s:.1f} s; recording {outcome.recording}; stopped: {outcome.reason}")
     print(format_result(outcome.result, outcome.truth_heading_deg if service.params.mount_yaw_deg == 0 else None))
     print(f"vehicle heading {outcome.heading_deg:.2f} +- {outcome.sigma_deg:.2f} deg (mount offset {service.params.mount_yaw_deg:g} deg)")
     verdict = {True: "accepted", False: "NOT accepted", None: "unknown"}[outcome.accepted]

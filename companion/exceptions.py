@@ -45,5 +45,10 @@ class RunAborted(NorthFinderError):
     """The run was stopped on purpose: cancelled, the vehicle armed or moved, the link lost too long."""
 
 
+class ServiceStopping(RunAborted):
+    """The service was asked to stop (SIGTERM, Ctrl-C): the run stops at the next safe point (between two
+    stepper chunks or dwell chunks), so the stages' position stays known and the run can resume."""
+
+
 class DwellDisturbed(NorthFinderError):
     """The vehicle moved during a dwell: the position must be measured again."""

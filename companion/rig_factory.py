@@ -40,10 +40,12 @@ def _restore(world, indices) -> None:
         motor.output_steps = float(idx)
 
 
-def open_configured_rig(config: ServiceConfig, profile: str | None = None, restore_indices: tuple[int, int, int] | None = None) -> ConfiguredRig:
+def open_configured_rig(config: ServiceConfig, profile: str | None = None, restore_indices: tuple[int, int, int] | None = None,
+                        base_heading=None) -> ConfiguredRig:
     """Open the rig; `profile` overrides simulation.profile (sim and emulated only). restore_indices (roll,
     pitch, yaw steps) put a simulated rig's stages where a resumed run's journal says they are (a real
-    turntable simply stayed there)."""
+    turntable simply stayed there). base_heading (sim.vehicle_heading.BaseHeading): the simulated
+    vehicle's truth, shared with a simulated autopilot or fed from SITL (sim and emulated only)."""
     pr = config.procedure
     scenario = config.simulation
     if scenario is not None and profile:
@@ -54,7 +56,7 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None, resto
     if config.hardware == "sim":
         from sim.rig import build_sim_rig, sim_sensors
 
-        rig = build_sim_rig(scenario, pr.release_coils_when_dwelling, pr.settle_s)
+        rig = build_sim_rig(scenario, pr.release_coils_when_dwelling, pr.settle_s, base_heading=base_heading)
         _restore(rig.world, restore_indices)
         return ConfiguredRig("sim", rig.clock, rig.imu, rig.turntable, sim_sensors(scenario, rig.world.profile),
                              rig.world.sensor_heading_deg, world=rig.world)
@@ -62,7 +64,7 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None, resto
         from sim.emulated_rig import build_emulated_rig
         from sim.rig import sim_sensors
 
-        em = build_emulated_rig(scenario, config.rig)
+        em = build_emulated_rig(scenario, config.rig, base_heading=base_heading)
         _restore(em.world, restore_indices)
         clock = em.world.clock
         sensors = {**config.rig.sensors_metadata(), **sim_sensors(scenario, em.world.profile), "emulated_registers": True}

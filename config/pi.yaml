@@ -39,7 +39,8 @@ service:
     stationary_s: 60.0
     fresh_heading_s: 3600.0
     on_disturbance: abort
-  carry:
-    gyro_bias_sd_dps: 0.003
-    angle_random_walk_deg_rts: 0.005
+  carry:                       # the MPU-9250's Allan figures (data sheet; replace with `north-finder allan` of this unit)
+    bias_instability_dps: 2.22e-3
+    white_noise_deg_rts: 0.01
+    rate_random_walk_dps_rts: 7.42e-5
   params_file: /var/lib/north-finder/params.yaml

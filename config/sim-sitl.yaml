@@ -3,6 +3,8 @@
 # parameters with `north-finder setup-autopilot --config config/sim-sitl.yaml --apply`, reboot it, then
 # `north-finder run --config config/sim-sitl.yaml --once`. The simulated rig's clock sleeps
 # wall time too (real_time: true), so one alignment takes as long as on the real rig (about an hour here).
+# One body: the rig's vehicle heading follows SITL's SIMSTATE / SIM_STATE (its true attitude) once heard;
+# true_heading_deg below only holds until then. tests/sitl/ runs all this against SITL.
 # Relative paths are taken from the current directory.
 site:
   latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
@@ -48,7 +50,8 @@ service:                       # the companion service (docs/service.md)
     stationary_s: 10.0
     fresh_heading_s: 3600.0
     on_disturbance: abort      # armed mid-run: abort or pause
-  carry:                       # sigma growth of the carried-forward heading (autopilot yaw-rate source)
-    gyro_bias_sd_dps: 0.003
-    angle_random_walk_deg_rts: 0.005
+  carry:                       # our gyro's Allan figures: sigma growth of the carried heading (docs/service.md)
+    bias_instability_dps: 2.78e-4
+    white_noise_deg_rts: 2.5e-3
+    rate_random_walk_dps_rts: 8.0e-6
   params_file: null            # where PARAM_SET values persist (null: not persisted)

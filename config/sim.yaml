@@ -43,9 +43,10 @@ service:                       # the companion service (docs/service.md)
     stationary_s: 10.0
     fresh_heading_s: 3600.0
     on_disturbance: abort      # armed mid-run: abort or pause
-  carry:                       # sigma growth of the carried-forward heading (autopilot yaw-rate source)
-    gyro_bias_sd_dps: 0.003
-    angle_random_walk_deg_rts: 0.005
+  carry:                       # our gyro's Allan figures: sigma growth of the carried heading (docs/service.md)
+    bias_instability_dps: 2.78e-4
+    white_noise_deg_rts: 2.5e-3
+    rate_random_walk_dps_rts: 8.0e-6
   params_file: null            # where PARAM_SET values persist (null: not persisted)
 simulated_autopilot:
   params: configured           # configured (VISO_TYPE=1, EK3_SRC1_YAW=6) or factory (setup-autopilot has work to do)

@@ -3,7 +3,9 @@
      Ids (checked against every dialect pymavlink 2.4.50 ships, see mavlink_defs/README.md):
      message 42910 NORTH_FINDER_STATUS, command 42910 MAV_CMD_NORTH_FINDER_START; COMMAND_CANCEL (80) with
      its upstream common.xml definition, because pymavlink's XML lacks it (dropped at generation time if a
-     later pymavlink has it). -->
+     later pymavlink has it); command 42911 MAV_CMD_NORTH_FINDER_CANCEL. Routers drop messages they do not
+     know (ArduPilot: an unknown CRC-extra), so NORTH_FINDER_STATUS and COMMAND_CANCEL reach dialect-aware
+     clients on the same link only; the service also reports in NAMED_VALUE_FLOAT and STATUSTEXT. -->
 <mavlink>
   <include>ardupilotmega.xml</include>
   <version>3</version>
@@ -20,11 +22,21 @@
     </enum>
     <enum name="MAV_CMD">
       <entry value="42910" name="MAV_CMD_NORTH_FINDER_START" hasLocation="false" isDestination="false">
-        <description>Start a north-finding run on the north-finder companion (component 191). Answered with COMMAND_ACK MAV_RESULT_IN_PROGRESS (progress 0-100) during the run, then ACCEPTED (result_param2 = heading in centidegrees) or FAILED/DENIED with a STATUSTEXT saying why; cancel with COMMAND_CANCEL. 0 in a parameter means "the configured value".</description>
+        <description>Start a north-finding run on the north-finder companion (component 191). Answered with COMMAND_ACK MAV_RESULT_IN_PROGRESS (progress 0-100: the fraction of the expected time to the target sigma) during the run, then ACCEPTED (result_param2 = heading in centidegrees) or FAILED/DENIED/CANCELLED with a STATUSTEXT saying why; cancel with MAV_CMD_NORTH_FINDER_CANCEL (or COMMAND_CANCEL where it arrives). 0 in a parameter means "the configured value".</description>
         <param index="1" label="Laps" minValue="0" maxValue="1000" increment="1">Most laps to record (0: configured).</param>
         <param index="2" label="Target sigma" units="deg" minValue="0" maxValue="90">Stop once the reported 1-sigma heading uncertainty is below this (0: configured).</param>
         <param index="3" label="Method" minValue="0" maxValue="2" increment="1">0: configured, 1: kalman (ours), 2: paper.</param>
         <param index="4" label="Time limit" units="s" minValue="0" maxValue="86400">Most acquisition time (0: configured).</param>
+        <param index="5">Reserved (0).</param>
+        <param index="6">Reserved (0).</param>
+        <param index="7">Reserved (0).</param>
+      </entry>
+      <entry value="42911" name="MAV_CMD_NORTH_FINDER_CANCEL" hasLocation="false" isDestination="false">
+        <description>Cancel the north-finding run in progress on the north-finder companion (component 191), as a COMMAND_LONG so that it crosses every MAVLink router (ArduPilot drops COMMAND_CANCEL, which its dialect lacks). Answered with COMMAND_ACK ACCEPTED (and the run's start command with CANCELLED) or FAILED when no run is in progress.</description>
+        <param index="1">Reserved (0).</param>
+        <param index="2">Reserved (0).</param>
+        <param index="3">Reserved (0).</param>
+        <param index="4">Reserved (0).</param>
         <param index="5">Reserved (0).</param>
         <param index="6">Reserved (0).</param>
         <param index="7">Reserved (0).</param>

@@ -8,24 +8,31 @@ What it sends: HEARTBEAT 1 Hz (MAV_TYPE_SUBMARINE, ArduPilot, armed flag), ATTIT
 Parameters: AHRS_EKF_TYPE, VISO_TYPE (takes effect at reboot), EK3_SRC1_YAW, EK3_SRC2_YAW,
 VISO_YAW_M_NSE, EK3_SRC_OPTIONS, through the PARAM protocol.
 
-Its EKF yaw follows VISION_POSITION_ESTIMATE the way EKF3 does (issue 6, measured on ArduSub SITL):
+Its EKF yaw is sim/ekf3_yaw.py, our model of EKF3 as ArduSub SITL and its source showed it (issue 18):
 nothing until tilt alignment (5 s after boot) and the first external yaw, which it snaps to ("EKF3
-IMU0 yaw aligned"); later changes are blended in at about 3.5 deg/s; a yaw-source change
-(MAV_CMD_SET_EKF_SOURCE_SET to another set, or a PARAM_SET of EK3_SRC1_YAW) resets it so the next
-sample snaps again; a sample with a NaN position is dropped whole; the angle noise is
-cbrt(cov15^2 + cov18^2 + cov20^2) floored at VISO_YAW_M_NSE and 5 deg; no sample for 300 ms makes
-visual odometry unhealthy ("VisOdom: not healthy", then "VisOdom: healthy" again).
+IMU0 yaw aligned"); later changes are tracked by a slew-limited loop whose bias state absorbs them, so
+ATTITUDE.yawspeed on a static vehicle is not zero after a change of the injected yaw (RAW_IMU, the raw
+gyro, stays zero); the yaw snaps again only after the active source set's *yaw source type* changed
+and one EKF update (one poll here) saw it; a sample with a NaN position is dropped whole; no sample for
+300 ms makes visual odometry unhealthy ("VisOdom: not healthy", then "VisOdom: healthy" again).
+
+Routing as ArduPilot's: a message whose id is not in ArduPilot's own dialect (its CRC-extra unknown:
+COMMAND_CANCEL, NORTH_FINDER_STATUS) is dropped, not forwarded, and counted in `log.dropped_unknown`.
+It sends SIMSTATE (the simulation's true attitude) at 4 Hz, as ArduPilot SITL does.
 
 Scripted events (virtual time from start): arm, disarm, rotate (deg/s for a duration), link_down (s),
-reboot.
+reboot. The vehicle's true heading is a shared `sim.vehicle_heading.BaseHeading`, so the simulated rig
+turns with the vehicle.
 """
 
 import math
 import os
 from dataclasses import dataclass, field
 
-from companion.northfinding.circular import wrap_180, wrap_360
+from companion.northfinding.circular import wrap_360
 from companion.service import dialect
+from sim.ekf3_yaw import Ekf3Yaw, ext_nav_yaw_noise_rad
+from sim.vehicle_heading import BaseHeading
 
 MAV_TYPE_SUBMARINE = 12
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
@@ -38,13 +45,12 @@ MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_PARAM_TYPE_REAL32 = 9
 TILT_ALIGN_S = 5.0
-BLEND_DPS = 3.5
 HEALTH_TIMEOUT_S = 0.3
-EKF_MIN_YAW_NOISE_RAD = math.radians(5.0)
+EXTNAV_YAW_SOURCE = 6.0
 
 DEFAULT_PARAMS = {"AHRS_EKF_TYPE": 3.0, "VISO_TYPE": 0.0, "EK3_SRC1_YAW": 1.0, "EK3_SRC2_YAW": 1.0, "VISO_YAW_M_NSE": 0.2,
                   "EK3_SRC_OPTIONS": 0.0, "COMPASS_USE": 1.0}
-CONFIGURED_PARAMS = {**DEFAULT_PARAMS, "VISO_TYPE": 1.0, "EK3_SRC1_YAW": 6.0, "EK3_SRC2_YAW": 6.0, "VISO_YAW_M_NSE": 0.05, "COMPASS_USE": 0.0}
+CONFIGURED_PARAMS = {**DEFAULT_PARAMS, "VISO_TYPE": 1.0, "EK3_SRC1_YAW": 6.0, "EK3_SRC2_YAW": 0.0, "VISO_YAW_M_NSE": 0.05, "COMPASS_USE": 0.0}
 
 
 @dataclass(frozen=True)
@@ -60,9 +66,10 @@ class AutopilotEvent:
 
 
 @dataclass
-class EkfYaw:
-    aligned: bool = False
-    yaw_deg: float = 0.0
+class ExtNavState:
+    """The EKF core and the visual-odometry bookkeeping around it."""
+
+    core: Ekf3Yaw = field(default_factory=Ekf3Yaw)
     last_sample_s: float | None = None
     healthy: bool = False
     source_set: int = 1
@@ -70,25 +77,40 @@ class EkfYaw:
     dropped_nan: int = 0
     noise_rad: float | None = None
 
+    @property
+    def aligned(self) -> bool:
+        return self.core.aligned
+
+    @property
+    def yaw_deg(self) -> float:
+        return self.core.yaw_deg
+
 
 @dataclass
 class SimAutopilotLog:
     vpe: list = field(default_factory=list)
     statustexts_sent: list = field(default_factory=list)
     forwarded_to_gcs: int = 0
+    dropped_unknown: list = field(default_factory=list)
     commands: list = field(default_factory=list)
 
 
 class SimAutopilot:
-    def __init__(self, clock, companion_url: str, true_yaw_deg: float, sysid: int = 1, params: dict | None = None,
-                 signing_key: bytes | None = None, origin_latitude_deg: float | None = None, events=(), gcs_url: str = "udpin:127.0.0.1:0"):
+    def __init__(self, clock, companion_url: str, truth: BaseHeading, mount_yaw_offset_deg: float = 0.0, sysid: int = 1,
+                 params: dict | None = None, signing_key: bytes | None = None, origin_latitude_deg: float | None = None, events=(),
+                 gcs_url: str = "udpin:127.0.0.1:0"):
+        """truth: the turntable base's true heading, shared with the simulated rig; the vehicle's is that
+        less the mount offset."""
         from pymavlink import mavutil
+        from pymavlink.dialects.v20 import ardupilotmega
 
         dialect.load()
         os.environ["MAVLINK20"] = "1"
         self.clock = clock
         self.sysid = sysid
-        self.true_yaw_deg = float(true_yaw_deg)
+        self.truth = truth
+        self.mount_yaw_offset_deg = float(mount_yaw_offset_deg)
+        self.known_ids = frozenset(ardupilotmega.mavlink_map)
         self.params = dict(CONFIGURED_PARAMS if params is None else params)
         self.active_viso_type = self.params["VISO_TYPE"]
         self.origin_latitude_deg = origin_latitude_deg
@@ -99,10 +121,11 @@ class SimAutopilot:
         self.rate_dps = 0.0
         self.rate_until_s = -1.0
         self.link_down_until_s = -1.0
-        self.ekf = EkfYaw()
+        self.ekf = ExtNavState()
         self.log = SimAutopilotLog()
         self.boots = 1
-        self._next = {"hb": self.start_s, "att": self.start_s, "imu": self.start_s, "pos": self.start_s, "origin": self.start_s}
+        self._next = {"hb": self.start_s, "att": self.start_s, "imu": self.start_s, "pos": self.start_s, "origin": self.start_s,
+                      "sim": self.start_s}
         self._last_poll_s = self.start_s
         self.companion = mavutil.mavlink_connection(companion_url, source_system=sysid, source_component=1, dialect=dialect.DIALECT)
         self.gcs = mavutil.mavlink_connection(gcs_url, source_system=sysid, source_component=1, dialect=dialect.DIALECT)
@@ -110,6 +133,10 @@ class SimAutopilot:
         if signing_key is not None:
             for c in (self.companion, self.gcs):
                 c.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=lambda mav, msg_id: False)
+
+    @property
+    def true_yaw_deg(self) -> float:
+        return wrap_360(self.truth.heading_deg - self.mount_yaw_offset_deg)
 
     @property
     def gcs_port(self) -> int:
@@ -135,9 +162,8 @@ class SimAutopilot:
         self._last_poll_s = now
         self._run_events(now)
         rate = self.rate_dps if now < self.rate_until_s else 0.0
-        self.true_yaw_deg = wrap_360(self.true_yaw_deg + rate * dt)
-        if self.ekf.aligned:
-            self.ekf.yaw_deg = wrap_360(self.ekf.yaw_deg + rate * dt)
+        self.truth.advance(rate, dt)
+        self.ekf.core.predict(rate, dt)
         up = self.link_up(now)
         for msg in self._receive(self.companion):
             if up:
@@ -145,6 +171,7 @@ class SimAutopilot:
         for msg in self._receive(self.gcs):
             if up:
                 self._from_gcs(msg, now)
+        self.ekf.core.see_yaw_source(self._yaw_source())
         if self.ekf.aligned and self.ekf.healthy and self.ekf.last_sample_s is not None and now - self.ekf.last_sample_s > HEALTH_TIMEOUT_S:
             self.ekf.healthy = False
             if up:
@@ -171,7 +198,7 @@ class SimAutopilot:
         self.boots += 1
         self.armed = False
         self.active_viso_type = self.params["VISO_TYPE"]
-        self.ekf = EkfYaw()
+        self.ekf = ExtNavState()
 
     @staticmethod
     def _receive(conn) -> list:
@@ -197,7 +224,14 @@ class SimAutopilot:
         if now >= n["att"]:
             n["att"] = now + 0.25
             yaw = math.radians(self.ekf.yaw_deg) if self.ekf.aligned else 0.0
-            self._send_all(self.mav.attitude_encode(boot_ms, 0.0, 0.0, math.atan2(math.sin(yaw), math.cos(yaw)), 0.0, 0.0, math.radians(rate_dps)))
+            yawspeed = math.radians(self.ekf.core.reported_rate_dps(rate_dps))
+            self._send_all(self.mav.attitude_encode(boot_ms, 0.0, 0.0, math.atan2(math.sin(yaw), math.cos(yaw)), 0.0, 0.0, yawspeed))
+        if now >= n["sim"]:
+            n["sim"] = now + 0.25
+            true_yaw = math.radians(self.true_yaw_deg)
+            lat = int((self.origin_latitude_deg or 0.0) * 1e7)
+            self._send_all(self.mav.simstate_encode(0.0, 0.0, math.atan2(math.sin(true_yaw), math.cos(true_yaw)), 0.0, 0.0, 9.80665,
+                                                    0.0, 0.0, math.radians(rate_dps), lat, 1398000000))
         if now >= n["imu"]:
             n["imu"] = now + 0.5
             z = int(round(math.radians(rate_dps) * 1000))
@@ -218,6 +252,9 @@ class SimAutopilot:
         return ts in (0, self.sysid) and tc in (0, 1, None)
 
     def _forward(self, msg, to) -> None:
+        if msg.get_msgId() not in self.known_ids:
+            self.log.dropped_unknown.append(msg.get_type())
+            return
         try:
             to.write(msg.get_msgbuf())
         except OSError:
@@ -252,9 +289,8 @@ class SimAutopilot:
                 new = int(msg.param1)
                 if new not in (1, 2, 3):
                     result = 2
-                elif new != self.ekf.source_set:
+                else:
                     self.ekf.source_set = new
-                    self._reset_yaw("source set changed")
             elif msg.command == MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and int(msg.param1) == 1:
                 reply_to.mav.send(self.mav.command_ack_encode(msg.command, 0, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
                 self.reboot(now)
@@ -274,22 +310,17 @@ class SimAutopilot:
         elif t == "PARAM_SET":
             name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else msg.param_id.decode().rstrip("\x00")
             if name in self.params and math.isfinite(msg.param_value):
-                old = self.params[name]
                 self.params[name] = float(msg.param_value)
-                if name == "EK3_SRC1_YAW" and old != self.params[name]:
-                    self._reset_yaw("EK3_SRC1_YAW changed")
                 reply_to.mav.send(self._param_value(name, list(self.params).index(name)))
 
     def _param_value(self, name: str, index: int):
         return self.mav.param_value_encode(name.encode(), self.params[name], MAV_PARAM_TYPE_REAL32, len(self.params), index)
 
-    def _reset_yaw(self, why: str) -> None:
-        self.ekf.aligned = False
-        self.statustext(6, f"EKF3 IMU0 yaw reset ({why})")
+    def _yaw_source(self) -> float:
+        return self.params.get(f"EK3_SRC{self.ekf.source_set}_YAW", 0.0)
 
     def _uses_external_yaw(self) -> bool:
-        src = self.params["EK3_SRC1_YAW"] if self.ekf.source_set == 1 else self.params["EK3_SRC2_YAW"]
-        return self.params["AHRS_EKF_TYPE"] == 3 and self.active_viso_type == 1 and src == 6
+        return self.params["AHRS_EKF_TYPE"] == 3 and self.active_viso_type == 1 and self.ekf.core.yaw_source == EXTNAV_YAW_SOURCE
 
     def _on_vpe(self, msg, now: float) -> None:
         self.log.vpe.append((now, msg.usec, msg.yaw, list(msg.covariance), msg.reset_counter, msg.x, msg.y, msg.z))
@@ -298,18 +329,9 @@ class SimAutopilot:
             return
         if not self._uses_external_yaw() or now - self.boot_s < TILT_ALIGN_S:
             return
-        c = msg.covariance
-        ang_err = (c[15] ** 2 + c[18] ** 2 + c[20] ** 2) ** (1.0 / 3.0) if math.isfinite(c[0]) else 0.0
-        self.ekf.noise_rad = max(ang_err, self.params["VISO_YAW_M_NSE"], EKF_MIN_YAW_NOISE_RAD)
-        measured = math.degrees(msg.yaw) % 360.0
-        if not self.ekf.aligned:
-            self.ekf.aligned = True
-            self.ekf.yaw_deg = measured
+        self.ekf.noise_rad = ext_nav_yaw_noise_rad(msg.covariance, self.params["VISO_YAW_M_NSE"])
+        if self.ekf.core.fuse(math.degrees(msg.yaw) % 360.0):
             self.statustext(6, "EKF3 IMU0 yaw aligned")
-        else:
-            dt = now - self.ekf.last_sample_s if self.ekf.last_sample_s is not None else 0.1
-            step = max(-BLEND_DPS * dt, min(BLEND_DPS * dt, wrap_180(measured - self.ekf.yaw_deg)))
-            self.ekf.yaw_deg = wrap_360(self.ekf.yaw_deg + step)
         if not self.ekf.healthy:
             self.ekf.healthy = True
             if self.ekf.samples:

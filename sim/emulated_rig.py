@@ -68,8 +68,9 @@ class _SharedI2c:
         return self._dev(address).read_i2c_block_data(address, reg, length)
 
 
-def build_emulated_rig(scenario: SimScenario, settings: RigSettings, profile: NoiseProfile | None = None, open_devices: bool = True) -> EmulatedRig:
-    world = SimWorld(scenario, profile, stepper_time=False)
+def build_emulated_rig(scenario: SimScenario, settings: RigSettings, profile: NoiseProfile | None = None, open_devices: bool = True,
+                       base_heading=None) -> EmulatedRig:
+    world = SimWorld(scenario, profile, stepper_time=False, base_heading=base_heading)
     mpu, adxl, lines, buses = emulated_buses(world, settings)
     rig = open_rig(settings, buses, world.clock, open_devices=open_devices)
     return EmulatedRig(world, mpu, adxl, lines, rig)

@@ -1,7 +1,7 @@
 """A simulated ground station (sysid 255) for tests and the main job: it connects to the simulated
-autopilot's GCS port, sends HEARTBEAT at 1 Hz, the north-finder start and cancel commands and
-parameter requests, and keeps what comes back (COMMAND_ACK, STATUSTEXT, NORTH_FINDER_STATUS,
-PARAM_VALUE)."""
+autopilot's GCS port, sends HEARTBEAT at 1 Hz, the north-finder start and cancel commands (both
+COMMAND_LONG) and parameter requests, and keeps what comes back (COMMAND_ACK, STATUSTEXT,
+NAMED_VALUE_FLOAT, PARAM_VALUE; NORTH_FINDER_STATUS where a router lets it through)."""
 
 import os
 
@@ -20,6 +20,7 @@ class SimGroundStation:
         self.mav = self.conn.mav
         self.target_system, self.target_component = target_system, target_component
         self.acks, self.texts, self.status, self.params, self.heartbeats = [], [], [], {}, []
+        self.named: dict[str, list[tuple[float, float]]] = {}
         self._next_hb = None
 
     def poll(self, now: float) -> None:
@@ -37,6 +38,8 @@ class SimGroundStation:
                 self.texts.append((now, m.severity, m.text))
             elif t == "NORTH_FINDER_STATUS":
                 self.status.append((now, m))
+            elif t == "NAMED_VALUE_FLOAT":
+                self.named.setdefault(m.name, []).append((now, m.value))
             elif t == "PARAM_VALUE" and m.get_srcComponent() == self.target_component:
                 self.params[m.param_id] = m.param_value
             elif t == "HEARTBEAT":
@@ -49,6 +52,12 @@ class SimGroundStation:
                                    laps, target_sigma_deg, method, time_limit_s, p5, p6, p7)
 
     def cancel(self) -> None:
+        """MAV_CMD_NORTH_FINDER_CANCEL in a COMMAND_LONG (crosses routers)."""
+        d = dialect.load()
+        self.mav.command_long_send(self.target_system, self.target_component, d.MAV_CMD_NORTH_FINDER_CANCEL, 0, 0, 0, 0, 0, 0, 0, 0)
+
+    def command_cancel(self) -> None:
+        """COMMAND_CANCEL (id 80): ArduPilot's routing drops it (not in its dialect)."""
         d = dialect.load()
         self.mav.command_cancel_send(self.target_system, self.target_component, d.MAV_CMD_NORTH_FINDER_START)
 

@@ -15,6 +15,7 @@ from companion.procedure.schedule import Schedule, paper_schedule
 from companion.procedure.turntable import Turntable
 from sim.noise_profile import NoiseProfile
 from sim.scenario import SimScenario
+from sim.vehicle_heading import BaseHeading
 from sim.world import SimImu, SimWorld
 
 
@@ -30,10 +31,12 @@ class SimRig:
 
 
 def build_sim_rig(
-    scenario: SimScenario, release_coils_when_dwelling: bool = True, settle_s: float = 1.0, profile: NoiseProfile | None = None
+    scenario: SimScenario, release_coils_when_dwelling: bool = True, settle_s: float = 1.0, profile: NoiseProfile | None = None,
+    base_heading: BaseHeading | None = None,
 ) -> SimRig:
-    """A rig on a new SimWorld; `profile` overrides the scenario's named noise profile (tests, sweeps)."""
-    world = SimWorld(scenario, profile)
+    """A rig on a new SimWorld; `profile` overrides the scenario's named noise profile (tests, sweeps);
+    `base_heading` is the vehicle's truth when a simulated autopilot or SITL turns it."""
+    world = SimWorld(scenario, profile, base_heading=base_heading)
     turntable = Turntable(world.roll, world.pitch, world.yaw, world.clock, release_coils_when_dwelling, settle_s=settle_s)
     return SimRig(world=world, imu=SimImu(world), turntable=turntable)
 

@@ -2,7 +2,8 @@
 
 Frames: NED navigation; S-frame x forward, y right, z down. C (body to NED) of the sensor is
   R_z(H) R_y(base pitch) R_x(base roll) . R_x(roll stage) R_y(pitch stage) R_z(yaw stage) . R_y(mount pitch) R_x(mount roll)
-with H the true base heading. The gyro reads C^T (Earth rate + vehicle rate); the accelerometer reads
+with H the true base heading (a shared sim.vehicle_heading.BaseHeading, so the base turns when the
+simulated vehicle does, about NED down at its rate). The gyro reads C^T (Earth rate + vehicle rate); the accelerometer reads
 the gravity direction C^T [0, 0, 1] g (a level still sensor reads +1 g on z), minus vehicle acceleration.
 """
 
@@ -19,6 +20,7 @@ from sim.scenario import SimScenario
 from sim.sensor_noise import SensorNoise
 from sim.temperature import SensorTemperature
 from sim.turntable import SimStepper, StepperSpec
+from sim.vehicle_heading import BaseHeading
 from sim.vehicle_motion import VehicleMotion
 
 MPU9250_TEMP_LSB_PER_C = 333.87
@@ -27,8 +29,10 @@ MPU9250_TEMP_LSB_PER_C = 333.87
 class SimWorld:
     """Owns the virtual clock, the three steppers and the sensor error state of one simulated rig."""
 
-    def __init__(self, scenario: SimScenario, profile: NoiseProfile | None = None, stepper_time: bool = True):
-        """stepper_time False: the motors' steps take no simulated time (a driver above them sleeps instead)."""
+    def __init__(self, scenario: SimScenario, profile: NoiseProfile | None = None, stepper_time: bool = True,
+                 base_heading: BaseHeading | None = None):
+        """stepper_time False: the motors' steps take no simulated time (a driver above them sleeps instead);
+        base_heading: the vehicle's truth when something else (the simulated autopilot, SITL) turns it."""
         self.scenario = scenario
         self.profile = profile if profile is not None else load_noise_profile(scenario.profile)
         self.clock = PacedClock() if scenario.real_time else VirtualClock()
@@ -58,7 +62,8 @@ class SimWorld:
         self.roll = SimStepper("roll", rp, self.clock, r1, self._coils_changed)
         self.pitch = SimStepper("pitch", rp, self.clock, r2, self._coils_changed)
         self.yaw = SimStepper("yaw", yaw, self.clock, r3, self._coils_changed)
-        self._base = rot_z(scenario.true_heading_deg) @ rot_y(scenario.base_tilt_deg[1]) @ rot_x(scenario.base_tilt_deg[0])
+        self.base_heading = base_heading if base_heading is not None else BaseHeading(scenario.true_heading_deg)
+        self._base_tilt = rot_y(scenario.base_tilt_deg[1]) @ rot_x(scenario.base_tilt_deg[0])
         self._mount = rot_y(scenario.sensor_mount_tilt_deg[1]) @ rot_x(scenario.sensor_mount_tilt_deg[0])
 
     @property
@@ -68,7 +73,7 @@ class SimWorld:
     def sensor_to_ned(self, yaw_deg: float | None = None) -> np.ndarray:
         """True C (S-frame to NED) for the current stage angles (or another yaw stage angle)."""
         yaw = self.yaw.output_deg if yaw_deg is None else yaw_deg
-        return self._base @ rot_x(self.roll.output_deg) @ rot_y(self.pitch.output_deg) @ rot_z(yaw) @ self._mount
+        return rot_z(self.base_heading.heading_deg) @ self._base_tilt @ rot_x(self.roll.output_deg) @ rot_y(self.pitch.output_deg) @ rot_z(yaw) @ self._mount
 
     def sensor_heading_deg(self) -> float:
         """True heading of the sensor x axis now (the truth for the lap start when called there)."""
@@ -94,15 +99,16 @@ class SimWorld:
         n = t.shape[0]
         c = self.sensor_to_ned()
         gravity_ned = np.array([0.0, 0.0, 1.0])
+        turn_ned_dps = self.earth_rate_ned_dps + np.array([0.0, 0.0, self.base_heading.rate_dps])
         if self.scenario.vehicle.enabled:
             delta, rate_dps, heave = self.vehicle.motion(t)
             g_ned = gravity_ned - np.cross(delta, gravity_ned)
             g_ned[:, 2] -= heave / STANDARD_GRAVITY_MPS2
-            w_ned = self.earth_rate_ned_dps - np.cross(delta, self.earth_rate_ned_dps) + rate_dps
+            w_ned = turn_ned_dps - np.cross(delta, self.earth_rate_ned_dps) + rate_dps
             g_s, w_s = g_ned @ c, w_ned @ c
         else:
             g_s = np.broadcast_to(gravity_ned @ c, (n, 3))
-            w_s = np.broadcast_to(self.earth_rate_ned_dps @ c, (n, 3))
+            w_s = np.broadcast_to(turn_ned_dps @ c, (n, 3))
         temp = self.temperature.temp_c(t)
         gyro = self._gyro_reading(t, dt, w_s, g_s, temp)
         accel = self._accel_reading(t, dt, g_s, temp)

@@ -47,3 +47,17 @@ def test_run_json(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["recording"].startswith(str(tmp_path / "r")) and "heading_deg" in d
     assert d["autopilot_accepted"] is True and d["hardware"] == "sim"
+
+
+def test_run_inject_for_keeps_injecting_then_says_the_yaw_is_unaided(tmp_path, capsys):
+    assert main(["run", "--laps", "1", "--out", str(tmp_path / "r"), "--inject-for", "120"]) == 0
+    out = capsys.readouterr().out
+    assert "injecting the carried heading for 120 s; no further alignment" in out
+    assert out.rstrip().splitlines()[-1].startswith("service stopping (done): injection ends")
+    tlog = next((tmp_path / "r").glob("run-*/telemetry.tlog"))
+    assert tlog.stat().st_size > 0
+
+
+def test_run_inject_for_refuses_a_negative_time(tmp_path, capsys):
+    assert main(["run", "--inject-for", "-1", "--out", str(tmp_path / "r")]) == 2
+    assert "--inject-for must be a number of seconds >= 0" in capsys.readouterr().err

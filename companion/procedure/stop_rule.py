@@ -1,6 +1,7 @@
 """The stop rule: after each lap, estimate; stop when the reported sigma is below the target, when the
 acquisition has lasted the time limit, or at the lap limit, and say which ended it."""
 
+import math
 from dataclasses import dataclass
 
 from companion.exceptions import MethodInputError
@@ -54,3 +55,44 @@ class StopRule:
         if self.on_decision is not None:
             self.on_decision(self.last)
         return bool(reason)
+
+
+PRIOR_TIME_FACTOR = 2.0
+
+
+@dataclass
+class RunProgress:
+    """Progress of a run (0-99 %, 100 only when it ends): the fraction of the time the stop rule is
+    expected to need, monotone (an estimate that grows makes the figure wait, never go back).
+
+    Expected time: with a sigma after a lap, elapsed * (sigma / target)^2 (sigma falls as 1/sqrt(T));
+    before the first lap, the white-noise bound sigma = N / (A sqrt(T_dwell)) (docs/evaluation.md) with
+    the gyro's white noise N, times PRIOR_TIME_FACTOR (our estimator's nuisance parameters: its error
+    variance is about twice that bound's on the MEMS profiles, docs/benchmarks.md), scaled by the share of
+    time spent dwelling so far; never more than the time limit. With no target: elapsed over the time
+    limit, else over the lap limit's positions."""
+
+    target_sigma_deg: float | None
+    time_limit_s: float | None
+    white_noise_deg_rts: float
+    horizontal_earth_rate_dps: float
+    total_positions: int
+    percent: int = 0
+
+    def update(self, elapsed_s: float, dwell_s_done: float, positions_done: int, sigma_deg: float | None = None) -> int:
+        expected = None
+        if self.target_sigma_deg is not None:
+            if sigma_deg is not None and sigma_deg > 0:
+                expected = elapsed_s * (sigma_deg / self.target_sigma_deg) ** 2
+            elif self.white_noise_deg_rts > 0:
+                bound_dwell_s = (self.white_noise_deg_rts / (self.horizontal_earth_rate_dps * math.radians(self.target_sigma_deg))) ** 2
+                share = dwell_s_done / elapsed_s if dwell_s_done > 0 and elapsed_s > 0 else 1.0
+                expected = PRIOR_TIME_FACTOR * bound_dwell_s / share
+        if self.time_limit_s is not None:
+            expected = self.time_limit_s if expected is None else min(expected, self.time_limit_s)
+        if expected is not None and expected > 0:
+            fraction = elapsed_s / expected
+        else:
+            fraction = positions_done / max(1, self.total_positions)
+        self.percent = max(self.percent, min(99, int(100 * fraction)))
+        return self.percent

@@ -2,7 +2,8 @@
 resume the run after a crash or a power cut.
 
 Format `north-finder-journal`, version 1, replaced atomically (temp file, fsync, rename) after each
-position and around every move: state (running / done / failed / abandoned), whether the turntable
+position and around every move: state (running / stopped (a clean stop, SIGTERM: resumable like a
+crash) / done / failed / abandoned), whether the turntable
 was moving (a run cut short mid-move has lost its open-loop position and is not resumed), the request (laps, method, target, limit,
 source), the schedule, the next (lap, position) to record, the turntable's step indices and leveled
 indices, the tilt measured at the last position and the (roll, pitch, yaw) step indices it was measured at, the autopilot's yaw then (if known), the recording
@@ -21,7 +22,8 @@ from companion.exceptions import RecordingFormatError
 JOURNAL_FILE = "journal.json"
 JOURNAL_FORMAT = "north-finder-journal"
 JOURNAL_VERSION = 1
-STATES = ("running", "done", "failed", "abandoned")
+STATES = ("running", "stopped", "done", "failed", "abandoned")
+RESUMABLE_STATES = ("running", "stopped")
 
 
 @dataclass(frozen=True)
@@ -88,7 +90,7 @@ def read_journal(directory) -> JournalEntry:
 
 
 def latest_running(root) -> tuple[Path, JournalEntry] | None:
-    """The newest recording under root whose journal says running (a run cut short), or None."""
+    """The newest recording under root whose journal says running or stopped (a run cut short), or None."""
     root = Path(root)
     if not root.is_dir():
         return None
@@ -99,7 +101,7 @@ def latest_running(root) -> tuple[Path, JournalEntry] | None:
                 e = read_journal(d)
             except RecordingFormatError:
                 continue
-            if e.state == "running":
+            if e.state in RESUMABLE_STATES:
                 found.append((e.updated_wall_s, d, e))
     if not found:
         return None

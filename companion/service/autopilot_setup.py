@@ -2,9 +2,11 @@
 asked, set them (PARAM_SET, then read back).
 
 ArduPilot / ArduSub (EKF3 with external-nav yaw): AHRS_EKF_TYPE = 3, VISO_TYPE = 1 (MAVLink; takes
-effect after a reboot), EK3_SRC1_YAW = 6 (ExternalNav), EK3_SRC2_YAW = 6 (so the service's yaw reset,
-a switch to source set 2 and back, keeps using our yaw), VISO_YAW_M_NSE <= 0.05 rad (2.9 deg, so it
-does not floor our sigma above the EKF's own 5 deg per-sample minimum). PX4 (EKF2): EKF2_EV_CTRL = 8
+effect after a reboot), EK3_SRC1_YAW = 6 (ExternalNav), EK3_SRC2_YAW = 0 (None: EKF3 re-initialises
+its yaw from external nav only when the yaw source type changes, so the service's re-alignment switches
+to source set 2 and back; with 6 in both sets the switch resets nothing and the EKF slews at ~3.5 deg/s
+instead, measured on SITL), VISO_YAW_M_NSE <= 0.05 rad (its floor on our angle noise; EKF3 then floors
+it at 5 deg per sample anyway, AP_NavEKF3_Measurements.cpp). PX4 (EKF2): EKF2_EV_CTRL = 8
 (yaw only), EKF2_EV_NOISE_MD = 0 (use the message's covariance).
 """
 
@@ -29,7 +31,7 @@ class Wanted:
 
 WANTED = {
     "ardupilot": (Wanted("AHRS_EKF_TYPE", 3), Wanted("VISO_TYPE", 1, needs_reboot=True), Wanted("EK3_SRC1_YAW", 6),
-                  Wanted("EK3_SRC2_YAW", 6), Wanted("VISO_YAW_M_NSE", 0.05, at_most=True)),
+                  Wanted("EK3_SRC2_YAW", 0), Wanted("VISO_YAW_M_NSE", 0.05, at_most=True)),
     "px4": (Wanted("EKF2_EV_CTRL", 8), Wanted("EKF2_EV_NOISE_MD", 0)),
 }
 

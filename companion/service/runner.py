@@ -66,27 +66,35 @@ def build_service(config, profile: str | None = None, laps: int | None = None, o
     if cut_short is not None:
         e = cut_short[1]
         restore = (e.roll_index, e.pitch_index, e.yaw_index)
-    rig = open_configured_rig(config, profile, restore)
+    truth = None
+    observers = ()
+    if config.simulation is not None:
+        from sim.vehicle_heading import BaseHeading, sitl_truth_listener
+
+        truth = BaseHeading(config.simulation.true_heading_deg)
+        if sv.link != "sim":
+            observers = (sitl_truth_listener(truth, sv.mount_yaw_offset_deg),)
+    rig = open_configured_rig(config, profile, restore, base_heading=truth)
     params = params_from_config(config)
     if laps is not None:
         from dataclasses import replace
 
         params = replace(params, laps=int(laps))
-    truth = rig.truth_heading_deg() if rig.truth_heading_deg is not None else 0.0
     try:
-        link, autopilot, gcs, pollers = open_link(config, rig.clock, (truth - sv.mount_yaw_offset_deg) % 360.0, with_ground_station)
+        link, autopilot, gcs, pollers = open_link(config, rig.clock, truth, with_ground_station)
     except ConfigError:
         rig.close()
         raise
     service = NorthFinderService(config, sv, params, link, rig.clock, rig, load_accel_calibration(config.accel_calibration),
-                                 config.recordings_dir, pollers, on_event)
+                                 config.recordings_dir, pollers, on_event, observers)
     if cut_short is not None:
         service.offer_resume(*cut_short)
     return ServiceBundle(service, rig, link, autopilot, gcs)
 
 
-def open_link(config, clock, true_yaw_deg: float = 0.0, with_ground_station: bool = True):
-    """(link, simulated autopilot or None, simulated ground station or None, pollers) for service.link."""
+def open_link(config, clock, truth=None, with_ground_station: bool = True):
+    """(link, simulated autopilot or None, simulated ground station or None, pollers) for service.link;
+    truth: the simulated rig's BaseHeading, which the simulated autopilot turns (one body)."""
     sv = config.service
     autopilot = gcs = None
     pollers = ()
@@ -97,7 +105,11 @@ def open_link(config, clock, true_yaw_deg: float = 0.0, with_ground_station: boo
 
             link = MavlinkLink("udpin:127.0.0.1:0", 1, sv.component_id, sv.signing_key, clock=clock)
             sa = config.simulated_autopilot
-            autopilot = SimAutopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", true_yaw_deg,
+            if truth is None:
+                from sim.vehicle_heading import BaseHeading
+
+                truth = BaseHeading(0.0)
+            autopilot = SimAutopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", truth, sv.mount_yaw_offset_deg,
                                      params=dict(DEFAULT_PARAMS) if sa.params == "factory" else None, signing_key=sv.signing_key,
                                      origin_latitude_deg=sa.origin_latitude_deg, events=sa.events)
             pollers = (autopilot.poll,)

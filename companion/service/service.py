@@ -6,9 +6,14 @@ autopilot's HEARTBEAT (never 255, the ground station's); HEARTBEAT at 1 Hz with
 MAV_TYPE_ONBOARD_CONTROLLER / MAV_AUTOPILOT_INVALID, NORTH_FINDER_STATUS at 1 Hz. Nothing is sent
 before the autopilot has been heard.
 
+Status for every ground station behind any router: STATUSTEXT on every state change (pause included,
+with its reason) and NAMED_VALUE_FLOAT NF_STATE, NF_PROG, NF_HDG, NF_SIG, NF_EKF_ERR at 1 Hz (standard
+messages; ArduPilot and MAVProxy drop ids outside their dialect, so NORTH_FINDER_STATUS, also sent,
+reaches dialect-aware clients only).
+
 Triggers: MAV_CMD_NORTH_FINDER_START from an allowed ground station (COMMAND_ACK IN_PROGRESS with
 progress repeatedly, then ACCEPTED / FAILED / DENIED / CANCELLED, and a STATUSTEXT with the reason),
-COMMAND_CANCEL, or automatic alignment when enabled, the vehicle has been disarmed and still for
+MAV_CMD_NORTH_FINDER_CANCEL (a COMMAND_LONG, which crosses routers) or COMMAND_CANCEL, or automatic alignment when enabled, the vehicle has been disarmed and still for
 `stationary_s` and no fresh heading exists. A second start while running is refused.
 
 Safety: the turntable only moves when the autopilot's last HEARTBEAT is fresh and says disarmed and
@@ -18,7 +23,8 @@ aborts after `link_loss_abort_s`.
 
 The run itself is the same procedure as everywhere (level, laps, stop rule, estimate); the service
 polls the link between dwell chunks and stepper chunks (guards.py), so it stays responsive in real
-time and in virtual time alike.
+time and in virtual time alike. Between runs, while a heading exists, the service reads the turntable's
+gyro instead of sleeping and carries the heading with it (injector.py).
 """
 
 import logging
@@ -28,20 +34,22 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
-from companion.exceptions import MethodInputError, NorthFinderError, RunAborted
+from companion.exceptions import MethodInputError, NorthFinderError, RunAborted, ServiceStopping
 from companion.methods import estimate_heading
 from companion.northfinding.circular import wrap_180, wrap_360
-from companion.northfinding.heading_carry import CarriedHeading
+from companion.northfinding.earth_rate import horizontal_earth_rate_dps
+from companion.northfinding.heading_carry import vertical_rate_offset
 from companion.procedure.acquisition import DwellCollector
 from companion.procedure.leveling import tilt_deg
 from companion.procedure.north_finding_run import run_acquisition
-from companion.procedure.stop_rule import StopRule
+from companion.procedure.stop_rule import RunProgress, StopRule
 from companion.procedure.turntable import Turntable
 from companion.recording.journal import JournalEntry, update_journal
 from companion.recording.reader import read_recording
 from companion.service import commands as cmd
 from companion.service import injection
 from companion.service.guards import ChunkedImu, GuardedStepper
+from companion.service.injector import Injector
 from companion.service.params import (
     BY_NAME,
     PARAM_INDEX,
@@ -64,7 +72,6 @@ MAV_SEVERITY_ERROR = 3
 MAV_SEVERITY_WARNING = 4
 MAV_SEVERITY_NOTICE = 5
 MAV_SEVERITY_INFO = 6
-MAV_CMD_SET_EKF_SOURCE_SET = 42007
 STEPPER_CHUNK = 16
 TLOG_FILE = "telemetry.tlog"
 STATES = {"idle": 0, "leveling": 1, "acquiring": 2, "paused": 3, "injecting": 4, "failed": 5}
@@ -95,11 +102,14 @@ class _Requester:
 
 class NorthFinderService:
     def __init__(self, config, settings: ServiceSettings, params: ServiceParams, link, clock, rig, accel_model,
-                 recordings_dir: Path, pollers: tuple[Callable[[float], None], ...] = (), on_event: Callable[[str], None] | None = None):
+                 recordings_dir: Path, pollers: tuple[Callable[[float], None], ...] = (), on_event: Callable[[str], None] | None = None,
+                 observers: tuple[Callable[[object], None], ...] = ()):
+        """observers: called with every message received (the simulated rig's SITL truth)."""
         self.config, self.settings, self.params = config, settings, params
         self.link, self.clock, self.rig, self.accel_model = link, clock, rig, accel_model
         self.recordings_dir = Path(recordings_dir)
         self.pollers = pollers
+        self.observers = observers
         self.on_event = on_event
         self.vehicle = VehicleState(settings.stillness, settings.heartbeat_timeout_s)
         self.mav = link.mav
@@ -113,24 +123,22 @@ class NorthFinderService:
         self.requester: _Requester | None = None
         self.cancel_requested = False
         self.running = False
-        self.carried: CarriedHeading | None = None
-        self.reset_counter = 0
-        self.ekf_has_our_yaw = False
+        self.single_alignment = False
+        self.stop_requested = ""
         self.outcomes: list[AlignmentOutcome] = []
-        self.px4_command_ok: bool | None = None
+        self.injector = Injector(settings, link, self.vehicle, self.statustext, self._confirmed)
         self._next_heartbeat_s = self.started_s
         self._next_status_s = self.started_s
         self._next_progress_s = self.started_s
-        self._next_inject_s = self.started_s
         self._last_alive = False
         self._heard_before = False
-        self._pending_confirm: dict | None = None
         self._reboot_handled = 0
         self.remeasured = 0
         self.resumable = None
         self.journal = None
         self._journal_out = None
         self._new_journal = None
+        self._progress_of_run = None
         self._autopilot_found = False
         self.autopilot_param_problems: dict[str, float] = {}
         self._last_end_s = 0.0
@@ -157,16 +165,28 @@ class NorthFinderService:
             return
         self.link.send(self.mav.command_ack_encode(who.command, result, progress, param2, who.system, who.component))
 
-    def set_state(self, state: str) -> None:
-        """Every state change is one structured log line (journalctl -u north-finder | grep state_change)."""
+    def set_state(self, state: str, why: str = "") -> None:
+        """Every state change is one structured log line (journalctl -u north-finder | grep state_change)
+        and one STATUSTEXT, so a ground station behind any router sees it."""
         if state != self.state:
             log.info("state_change from=%s to=%s laps_done=%d progress=%d run=%s", self.state, state, self.laps_done, self.progress,
                      self._journal_out.name if self._journal_out is not None else "-")
             self.state = state
+            severity = MAV_SEVERITY_WARNING if state in ("paused", "failed") else MAV_SEVERITY_INFO
+            self.statustext(severity, f"NF: {state}" + (f": {why}" if why else ""))
+
+    @property
+    def carried(self):
+        return self.injector.carried
 
     def alignment_done(self, count: int = 1) -> bool:
         """`count` alignments have ended and the last one's acceptance check is over."""
-        return len(self.outcomes) >= count and self._pending_confirm is None
+        return len(self.outcomes) >= count and self.injector.confirm is None
+
+    def _confirmed(self, accepted: bool, detail: str) -> None:
+        if self.outcomes:
+            self.outcomes[-1] = replace(self.outcomes[-1], accepted=accepted, acceptance_detail=detail)
+        self._event(detail)
 
     # ---- the loop ------------------------------------------------------------------------------
     def poll(self) -> None:
@@ -180,6 +200,8 @@ class NorthFinderService:
     def _handle(self, msg, now: float) -> None:
         t = msg.get_type()
         self.vehicle.update(msg, now)
+        for observe in self.observers:
+            observe(msg)
         if t == "HEARTBEAT" and self.vehicle.sysid is not None and not self._autopilot_found:
             self._autopilot_found = True
             self.link.set_source_system(self.vehicle.sysid)
@@ -194,7 +216,7 @@ class NorthFinderService:
         elif t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._on_param(msg)
         elif t == "COMMAND_ACK" and msg.command == injection.MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE and msg.get_srcSystem() == self.vehicle.sysid:
-            self.px4_command_ok = msg.result == cmd.MAV_RESULT_ACCEPTED
+            self.injector.px4_command_ok = msg.result == cmd.MAV_RESULT_ACCEPTED
 
     def _request_autopilot_params(self) -> None:
         """Ask for the parameters injection needs; a wrong one is reported (setup-autopilot sets them)."""
@@ -228,12 +250,19 @@ class NorthFinderService:
             self._ack(cmd.MAV_RESULT_DENIED, who=who)
             self.statustext(MAV_SEVERITY_WARNING, f"NF: command from system {who.system} refused (not allowed)")
             return
+        if msg.command == self.mav_cmds[1]:
+            self._cancel(who)
+            return
         if msg.command != self.mav_cmd_start:
             self._ack(cmd.MAV_RESULT_UNSUPPORTED, who=who)
             return
         if self.running or self.pending_start is not None:
             self._ack(cmd.MAV_RESULT_TEMPORARILY_REJECTED, who=who)
             self.statustext(MAV_SEVERITY_WARNING, "NF: a run is in progress; start refused")
+            return
+        if self.single_alignment:
+            self._ack(cmd.MAV_RESULT_DENIED, who=who)
+            self.statustext(MAV_SEVERITY_WARNING, "NF: started with --once; start refused")
             return
         parsed = cmd.parse_start((msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7), f"system {who.system}")
         if isinstance(parsed, cmd.Rejection):
@@ -251,10 +280,28 @@ class NorthFinderService:
         self._ack(cmd.MAV_RESULT_IN_PROGRESS, 0)
 
     @property
-    def mav_cmd_start(self) -> int:
+    def mav_cmds(self) -> tuple[int, int]:
+        """(MAV_CMD_NORTH_FINDER_START, MAV_CMD_NORTH_FINDER_CANCEL) from the generated dialect."""
         from companion.service import dialect
 
-        return dialect.load().MAV_CMD_NORTH_FINDER_START
+        d = dialect.load()
+        return d.MAV_CMD_NORTH_FINDER_START, d.MAV_CMD_NORTH_FINDER_CANCEL
+
+    @property
+    def mav_cmd_start(self) -> int:
+        return self.mav_cmds[0]
+
+    def _cancel(self, who: _Requester | None) -> None:
+        """MAV_CMD_NORTH_FINDER_CANCEL (acked) or COMMAND_CANCEL (who None: no ack of its own)."""
+        if self.running:
+            self.cancel_requested = True
+            if who is not None:
+                self._ack(cmd.MAV_RESULT_ACCEPTED, who=who)
+            self.statustext(MAV_SEVERITY_NOTICE, "NF: cancel requested")
+        else:
+            if who is not None:
+                self._ack(cmd.MAV_RESULT_FAILED, who=who)
+            self.statustext(MAV_SEVERITY_WARNING, "NF: cancel: no run in progress")
 
     def _on_cancel(self, msg) -> None:
         if self.vehicle.sysid is None or not self._for_us(msg) or msg.command != self.mav_cmd_start:
@@ -262,8 +309,7 @@ class NorthFinderService:
         if not self._allowed(msg):
             self.statustext(MAV_SEVERITY_WARNING, f"NF: cancel from system {msg.get_srcSystem()} refused")
             return
-        if self.running:
-            self.cancel_requested = True
+        self._cancel(None)
 
     def _start_refusal(self) -> str:
         now = self.clock.monotonic_s()
@@ -338,10 +384,8 @@ class NorthFinderService:
             self._event("autopilot heartbeat lost")
         if self.vehicle.reboots != self._reboot_handled:
             self._reboot_handled = self.vehicle.reboots
-            self.ekf_has_our_yaw = False
+            self.injector.autopilot_rebooted(now)
             self._request_autopilot_params()
-            if self.carried is not None:
-                self._pending_confirm = {"since": now}
             self._event("autopilot rebooted: parameters re-checked; injection goes on and its EKF takes our yaw again")
         self._last_alive = alive
         if self.vehicle.sysid is None:
@@ -353,82 +397,36 @@ class NorthFinderService:
         if now >= self._next_status_s:
             self._next_status_s = now + 1.0
             self._send_status(now)
-        if self.running and self.requester is not None and now >= self._next_progress_s:
+        if self.running and now >= self._next_progress_s:
             self._next_progress_s = now + 1.0
-            self._ack(cmd.MAV_RESULT_IN_PROGRESS, min(99, self.progress))
-        self._inject(now)
-        self._confirm(now)
+            self._update_progress()
+            if self.requester is not None:
+                self._ack(cmd.MAV_RESULT_IN_PROGRESS, min(99, self.progress))
+        self.injector.periodic(now, bool(self.params.inject))
 
     def _send_status(self, now: float) -> None:
         nan = float("nan")
         heading = sigma = nan
         if self.carried is not None:
-            heading, sigma = self.carried.heading_deg(), self.carried.sigma_deg(now, self.settings.carry)
+            heading, sigma = self.carried.heading_deg(), self.injector.sigma_deg(now)
         roll, pitch = self.tilt_deg if self.tilt_deg is not None else (nan, nan)
+        uptime_ms = int((now - self.started_s) * 1000) & 0xFFFFFFFF
         self.link.send(self.mav.north_finder_status_encode(
-            int((now - self.started_s) * 1000) & 0xFFFFFFFF, STATES[self.state], min(100, self.progress), self.laps_done,
+            uptime_ms, STATES[self.state], min(100, self.progress), self.laps_done,
             heading, sigma, roll, pitch, self.temp_c if self.temp_c is not None else nan))
-
-    # ---- injection -----------------------------------------------------------------------------
-    def _inject(self, now: float) -> None:
-        if self.carried is None or not self.params.inject:
-            return
-        v = self.vehicle
-        if v.yaw_rate_dps is not None and v.attitude_time_s is not None:
-            self.carried = self.carried.with_rate(v.yaw_rate_dps, v.attitude_time_s)
-        period = 1.0 / self.settings.injection_rate_hz
-        sent = 0
-        while now >= self._next_inject_s and sent < 50:
-            t_send = self._next_inject_s
-            self._next_inject_s += period
-            sent += 1
-            heading = self.carried.heading_deg()
-            sigma = self.carried.sigma_deg(t_send, self.settings.carry)
-            usec = int(t_send * 1e6)
-            if self.settings.autopilot == "ardupilot":
-                self.link.send(injection.vision_position_estimate(self.mav, usec, heading, sigma, self.reset_counter))
-            elif self.px4_command_ok is False:
-                self.link.send(injection.odometry(self.mav, usec, heading, sigma, self.reset_counter))
-            else:
-                self.link.send(injection.external_attitude_command(self.mav, v.sysid, v.compid or 1, heading, sigma))
-        if now - self._next_inject_s > 1.0:
-            self._next_inject_s = now
-
-    def _confirm(self, now: float) -> None:
-        pc = self._pending_confirm
-        if pc is None or self.carried is None:
-            return
-        v = self.vehicle
-        if v.attitude_time_s is not None and v.attitude_time_s > pc["since"]:
-            err = abs(wrap_180(math.degrees(v.attitude_yaw_rad) - self.carried.heading_deg()))
-            if err <= self.settings.confirm_tolerance_deg:
-                texts = [s for t, _, s in v.statustexts if t >= pc["since"] and "yaw" in s.lower()]
-                detail = f"autopilot yaw {math.degrees(v.attitude_yaw_rad) % 360:.2f} deg within {err:.2f} deg of ours"
-                detail += f" ({texts[-1]!r})" if texts else ""
-                self._finish_confirm(True, detail)
-                return
-        if now - pc["since"] > self.settings.confirm_timeout_s:
-            yaw = "no ATTITUDE" if v.attitude_yaw_rad is None else f"autopilot yaw {math.degrees(v.attitude_yaw_rad) % 360:.2f} deg"
-            self._finish_confirm(False, f"not taken within {self.settings.confirm_timeout_s:g} s: {yaw}, ours {self.carried.heading_deg():.2f} deg")
-
-    def _finish_confirm(self, accepted: bool, detail: str) -> None:
-        self._pending_confirm = None
-        self.link.stop_tlog()
-        self.ekf_has_our_yaw = self.ekf_has_our_yaw or accepted
-        if self.outcomes:
-            self.outcomes[-1] = replace(self.outcomes[-1], accepted=accepted, acceptance_detail=detail)
-        self.statustext(MAV_SEVERITY_INFO if accepted else MAV_SEVERITY_WARNING, ("NF: autopilot took the heading" if accepted else "NF: autopilot did not take the heading"))
-        self._event(detail)
-
-    def _request_yaw_reset(self) -> None:
-        """The EKF blends a changed external yaw slowly; switching the source set and back resets its yaw."""
-        v = self.vehicle
-        for source_set in (2, 1):
-            self.link.send(self.mav.command_long_encode(v.sysid, v.compid or 1, MAV_CMD_SET_EKF_SOURCE_SET, 0, source_set, 0, 0, 0, 0, 0, 0))
-        self._event("EKF yaw reset requested (source set 2 then 1)")
+        ekf_err = self.injector.ekf_error_deg()
+        for name, value in (("NF_STATE", STATES[self.state]), ("NF_PROG", min(100, self.progress)), ("NF_HDG", heading),
+                            ("NF_SIG", sigma), ("NF_EKF_ERR", nan if ekf_err is None else ekf_err)):
+            self.link.send(self.mav.named_value_float_encode(uptime_ms, name.encode(), float(value)))
 
     # ---- safety --------------------------------------------------------------------------------
+    def request_stop(self, why: str) -> None:
+        """From a signal handler: stop at the next safe point (never inside a stepper chunk)."""
+        self.stop_requested = why
+
     def _check_abort(self) -> None:
+        if self.stop_requested:
+            raise ServiceStopping(f"service stopped ({self.stop_requested})")
         if self.cancel_requested:
             raise RunAborted("cancelled by the ground station")
         if self.vehicle.armed and self.settings_on_disturbance == "abort":
@@ -452,7 +450,7 @@ class NorthFinderService:
                 return
             if resume_state is None:
                 resume_state = self.state
-                self.set_state("paused")
+                self.set_state("paused", what)
                 self._event(f"paused: {what}")
             if now - started > self.settings.link_loss_abort_s:
                 raise RunAborted(f"{what} for more than {self.settings.link_loss_abort_s:g} s")
@@ -482,7 +480,7 @@ class NorthFinderService:
 
     # ---- the alignment run ---------------------------------------------------------------------
     def auto_start_due(self) -> bool:
-        if not self.params.auto_align or self.running or self.pending_start is not None:
+        if not self.params.auto_align or self.running or self.pending_start is not None or self.single_alignment:
             return False
         now = self.clock.monotonic_s()
         if self.carried is not None and now - self.carried.aligned_at_s < self.params.fresh_heading_s:
@@ -495,11 +493,14 @@ class NorthFinderService:
         self.running, self.cancel_requested, self.progress, self.laps_done = True, False, 0, 0
         if resume is None:
             self.pending_start = None
+        self.injector.hold(self.clock.monotonic_s())
         try:
             outcome = self._align(request, resume)
         finally:
             self.running = False
+            self._progress_of_run = None
             self._last_end_s = self.clock.monotonic_s()
+            self.injector.release_hold(self._last_end_s)
         self.outcomes.append(outcome)
         return outcome
 
@@ -558,17 +559,17 @@ class NorthFinderService:
 
 
         sensors = self.rig.sensors
-        total_positions = laps * schedule.positions_per_lap
+        progress = RunProgress(target, limit, self.settings.carry.white_noise_deg_rts, horizontal_earth_rate_dps(latitude),
+                               laps * schedule.positions_per_lap)
 
         def on_position(prog):
-            self.progress = int(100 * (prog.lap * schedule.positions_per_lap + prog.position + 1) / total_positions)
+            self._update_progress()
             if collector.dwells:
                 self.temp_c = float(collector.dwells[-1].temp_c.mean())
 
         def decided(d):
             self.laps_done = d.laps_done
-            if target is not None and d.sigma_deg is not None:
-                self.progress = max(self.progress, min(99, int(100 * min(1.0, (target / d.sigma_deg) ** 2))))
+            self._update_progress()
             if d.sigma_deg is not None:
                 self.statustext(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg")
 
@@ -576,6 +577,7 @@ class NorthFinderService:
         stop = StopRule(method, latitude, self.accel_model, collector, self.clock, laps, target, limit, decided, sensors=sensors,
                         bias_epochs_s=epochs)
         stop.started_s -= base_acquisition_s
+        self._progress_of_run = (progress, stop, collector, schedule.dwell_s)
         self.set_state("acquiring" if point is not None else "leveling")
         try:
             if point is None:
@@ -587,6 +589,14 @@ class NorthFinderService:
                 truth_heading_deg=self.rig.truth_heading_deg, on_position=on_position, stop_after_lap=stop, collector=collector,
                 resume=point, after_position=after_position, fail_on_slip=True,
             )
+        except ServiceStopping as exc:
+            self._note_actual_position()
+            self.turntable.release_all()
+            tt = self.turntable
+            self._close_journal(out, "stopped", str(exc), moving=False, yaw_index=tt.yaw_index, roll_index=tt.roll_index,
+                                pitch_index=tt.pitch_index)
+            self.statustext(MAV_SEVERITY_WARNING, "NF: service stopped during a run; it resumes")
+            return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
         except RunAborted as exc:
             self._note_actual_position()
             self.turntable.release_all()
@@ -598,7 +608,7 @@ class NorthFinderService:
             self.turntable.release_all()
             self._close_journal(out, "failed", str(exc))
             return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
-        self._close_journal(out, "done", stop.last.reason if stop.last else "")
+        self._close_journal(out, "done", stop.last.reason if stop.last else "", moving=False)
         self.tilt_deg = (run.leveling.roll_deg, run.leveling.pitch_deg)
         try:
             recorded = read_recording(out)
@@ -609,14 +619,8 @@ class NorthFinderService:
         if result.sigma_deg is None or not math.isfinite(result.heading_deg):
             return self._failed("the method gave no heading with a sigma", out, cmd.MAV_RESULT_FAILED)
         vehicle_heading = wrap_360(result.heading_deg - p.mount_yaw_deg)
-        now = self.clock.monotonic_s()
-        replacing = self.ekf_has_our_yaw
-        self.carried = CarriedHeading(vehicle_heading, result.sigma_deg, now)
-        self.reset_counter += 1
-        self._next_inject_s = now
-        if replacing and self.settings.autopilot == "ardupilot":
-            self._request_yaw_reset()
-        self._pending_confirm = {"since": now}
+        level_laps = {d.lap for d in recorded.dwells() if schedule.tilt_steps_for_lap(d.lap) == (0, 0)}
+        self.injector.new_heading(vehicle_heading, result.sigma_deg, vertical_rate_offset(recorded.dwells(), level_laps), self.clock.monotonic_s())
         self.set_state("injecting" if p.inject else "idle")
         self.progress = 100
         self._ack(cmd.MAV_RESULT_ACCEPTED, 100, int(round(vehicle_heading * 100)))
@@ -626,9 +630,18 @@ class NorthFinderService:
         truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
         return AlignmentOutcome(True, vehicle_heading, result.sigma_deg, result, stop.last.reason if stop.last else "", out, truth_heading_deg=truth)
 
-    def _close_journal(self, out, state: str, reason: str) -> None:
-        self._journal_write(state=state, reason=reason)
+    def _close_journal(self, out, state: str, reason: str, **changes) -> None:
+        self._journal_write(state=state, reason=reason, **changes)
         self._journal_out = None
+
+    def _update_progress(self) -> None:
+        """The run's progress from the stop rule's expected time (procedure/stop_rule.py RunProgress)."""
+        if self._progress_of_run is None:
+            return
+        progress, stop, collector, dwell_s = self._progress_of_run
+        elapsed = self.clock.monotonic_s() - stop.started_s
+        sigma = stop.last.sigma_deg if stop.last is not None else None
+        self.progress = progress.update(elapsed, len(collector.dwells) * dwell_s, len(collector.dwells), sigma)
 
     def _journal_write(self, **changes) -> None:
         if self.journal is not None and self._journal_out is not None:
@@ -744,11 +757,32 @@ class NorthFinderService:
             elif self.auto_start_due():
                 self.requester = None
                 self.run_alignment(cmd.StartRequest(None, None, None, None, "automatic before a dive"))
-            if until is not None and until(self):
+            if self.stop_requested or (until is not None and until(self)):
                 return
             if max_s is not None and self.clock.monotonic_s() - t0 >= max_s:
                 return
-            self.clock.sleep_s(self.settings.poll_interval_s)
+            self._idle(self.settings.poll_interval_s)
+
+    def _idle(self, duration_s: float) -> None:
+        """Between polls: read the turntable's gyro for the carried heading while one exists (the stages
+        are level at home after a run), else sleep."""
+        if self.carried is None:
+            self.clock.sleep_s(duration_s)
+            return
+        try:
+            block = self.rig.imu.acquire(max(1, int(round(duration_s * self.rig.imu.sample_rate_hz))))
+        except NorthFinderError as exc:
+            self.injector.drop(f"the turntable's gyro failed ({exc})")
+            return
+        self.injector.carry(block)
+
+    def shutdown(self, why: str) -> None:
+        """The service is stopping (SIGTERM, Ctrl-C, --once): say what happens to the autopilot's yaw."""
+        if self.carried is not None and self.params.inject:
+            self.statustext(MAV_SEVERITY_WARNING, "NF: stopped; autopilot yaw now unaided")
+            self._event(f"service stopping ({why}): injection ends; the autopilot's EKF has no yaw aiding from now on "
+                        f"(ArduSub EKF3 with EK3_SRC1_YAW=6 then holds its last yaw and drifts with its own gyro)")
+        self.link.stop_tlog()
 
 
 class _StateImu:

@@ -2,8 +2,10 @@
 
 Only messages from the autopilot (the first system that sends an autopilot HEARTBEAT, component 1)
 are used. Stationary means: a fresh HEARTBEAT, disarmed, and for the last `stationary_s` every
-ATTITUDE body rate below `max_rate_dps`, every RAW_IMU / SCALED_IMU gyro below it too, and the
-LOCAL_POSITION_NED speed (where sent) below `max_speed_mps`. A reboot is seen as a HEARTBEAT after
+RAW_IMU / SCALED_IMU gyro (the raw sensor) below `max_rate_dps`, ATTITUDE's roll and pitch rates
+below it too, and the LOCAL_POSITION_NED speed (where sent) below `max_speed_mps`. ATTITUDE.yawspeed
+is not used: it is the raw gyro less EKF3's bias estimate, which absorbs the yaw we inject, so a static
+vehicle reports a yaw rate after every change of our heading (measured on ArduSub SITL, issue 18). A reboot is seen as a HEARTBEAT after
 silence with a smaller ATTITUDE time_boot_ms than before.
 """
 
@@ -71,7 +73,7 @@ class VehicleState:
             self.attitude_yaw_rad = float(msg.yaw)
             self.attitude_time_s = now_s
             self.yaw_rate_dps = math.degrees(msg.yawspeed)
-            if max(abs(msg.rollspeed), abs(msg.pitchspeed), abs(msg.yawspeed)) > math.radians(self.limits.max_rate_dps):
+            if max(abs(msg.rollspeed), abs(msg.pitchspeed)) > math.radians(self.limits.max_rate_dps):
                 self.last_motion_s = now_s
         elif t in ("RAW_IMU", "SCALED_IMU", "SCALED_IMU2"):
             scale = 1e-3

@@ -84,3 +84,32 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
         assert "not resuming" in events and read_journal(run_dir).state == "abandoned"
         assert "turntable moved" in read_journal(run_dir).reason or "before its first position" in read_journal(run_dir).reason
         assert out["recording"] != str(run_dir) and len(after) == len(before)
+
+
+@pytest.mark.parametrize("after_positions,delay_s", [(3, 0.0), (7, 0.013), (12, 0.031), (20, 0.057)])
+def test_sigterm_mid_run_stops_cleanly_and_the_journal_says_so(tmp_path, after_positions, delay_s):
+    """SIGTERM at any point (mid-move included): the run stops between two stepper or dwell chunks, so
+    the stages' position is known, the journal says `stopped`, and the next start resumes it."""
+    cfg = config(tmp_path)
+    root = tmp_path / "runs"
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    proc = subprocess.Popen([sys.executable, "-c", RUN, str(cfg)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    deadline = time.time() + 60
+    while positions_done(root) < after_positions and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.01)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    (run_dir,) = list(root.glob("run-*"))
+    j = read_journal(run_dir)
+    assert j.state == "stopped" and "SIGTERM" in j.reason and not j.moving and j.positions_done >= after_positions
+    before = read_recording(run_dir).dwells()
+    done = subprocess.run([sys.executable, "-c", RUN, str(cfg)], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    assert "NF: run resumed" in " ".join(out["events"])
+    after = read_recording(run_dir).dwells()
+    assert out["recording"] == str(run_dir) and read_journal(run_dir).state == "done" and len(after) == 34
+    for a, b in zip(before, after):
+        np.testing.assert_array_equal(a.gyro_dps, b.gyro_dps)

@@ -39,8 +39,12 @@ def test_ground_station_run_to_completion_with_progress_and_acceptance(svc):
     hb = [h for h in svc.ground_station.heartbeats if h[2] == 191]
     assert hb and all(h[1] == 1 and h[3] == 18 for h in hb)
     assert read_recording(out.recording).meta.positions_per_lap == 17
-    st = svc.ground_station.status[-1][1]
-    assert st.state == 4 and abs(st.heading - out.heading_deg) < 0.5
+    named = svc.ground_station.named
+    assert named["NF_STATE"][-1][1] == 4 and abs(named["NF_HDG"][-1][1] - out.heading_deg) < 0.5
+    assert named["NF_PROG"][-1][1] == 100 and named["NF_SIG"][-1][1] >= out.sigma_deg
+    assert abs(named["NF_EKF_ERR"][-1][1]) < 1.0
+    assert svc.ground_station.status == [] and "NORTH_FINDER_STATUS" in svc.autopilot.log.dropped_unknown
+    assert "NF: acquiring" in texts and "NF: injecting" in texts
 
 
 def test_cancel_mid_run(svc):

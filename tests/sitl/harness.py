@@ -1,0 +1,204 @@
+"""ArduSub SITL on loopback with a router and a ground station, for acceptance runs of the service.
+
+Topology (../shared/sitl/README.md): SITL's SERIAL0 tcp:127.0.0.1:5760 to the service, SERIAL1 5762 to
+an observer (pymavlink: ATTITUDE, SIMSTATE, STATUSTEXT, NAMED_VALUE_FLOAT), SERIAL2 5763 to MAVProxy,
+which forwards to udp:127.0.0.1:14552 where the ground station (pymavlink, system 255) sends start,
+cancel and PARAM_SET and reads what comes back. Everything binds 127.0.0.1.
+
+Environment: NF_ARDUSUB (the ardusub binary, required), NF_ARDUSUB_DEFAULTS (its sub.parm; default:
+Tools/autotest/default_params/sub.parm of the tree the binary was built in), NF_MAVPROXY (mavproxy.py;
+default: the one on PATH).
+"""
+
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+SERVICE_PORT, OBSERVER_PORT, MAVPROXY_PORT, GCS_UDP_PORT = 5760, 5762, 5763, 14552
+HOME = "35.26,139.73,0,0"
+
+
+def ardusub_binary() -> Path | None:
+    b = os.environ.get("NF_ARDUSUB")
+    return Path(b) if b else None
+
+
+def _defaults(binary: Path) -> Path:
+    d = os.environ.get("NF_ARDUSUB_DEFAULTS")
+    return Path(d) if d else binary.resolve().parents[3] / "Tools" / "autotest" / "default_params" / "sub.parm"
+
+
+def _wait_port(port: int, timeout_s: float) -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise TimeoutError(f"nothing listens on 127.0.0.1:{port} after {timeout_s:g} s")
+
+
+class Sitl:
+    """One ArduSub SITL process in `workdir`; restart() keeps its parameters (eeprom.bin)."""
+
+    def __init__(self, workdir: Path):
+        self.binary = ardusub_binary()
+        if self.binary is None or not self.binary.is_file():
+            raise FileNotFoundError("NF_ARDUSUB must point at an ardusub SITL binary")
+        self.workdir = Path(workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.proc = None
+
+    def start(self, wipe: bool) -> None:
+        args = [str(self.binary), "--model", "vectored", "--home", HOME, "--defaults", str(_defaults(self.binary)), "-I0"]
+        if wipe:
+            args.append("-w")
+        log = open(self.workdir / "sitl.log", "ab")
+        self.proc = subprocess.Popen(args, cwd=self.workdir, stdout=log, stderr=subprocess.STDOUT)
+        _wait_port(SERVICE_PORT, 30.0)
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.proc = None
+
+    def restart(self) -> None:
+        self.stop()
+        time.sleep(1.0)
+        self.start(wipe=False)
+
+
+@dataclass
+class Seen:
+    attitude: list = field(default_factory=list)     # (wall s, yaw deg [0, 360), yawspeed deg/s)
+    simstate: list = field(default_factory=list)     # (wall s, yaw deg)
+    texts: list = field(default_factory=list)        # (wall s, src system, src component, text)
+    named: dict = field(default_factory=dict)        # name -> [(wall s, value)]
+    acks: list = field(default_factory=list)         # (wall s, command, result, progress, param2)
+    raw_gyro_z: list = field(default_factory=list)   # (wall s, mrad/s)
+    nf_status: int = 0                               # NORTH_FINDER_STATUS messages received
+
+
+class Listener:
+    """A pymavlink connection read on a thread into a Seen; send() from any thread."""
+
+    def __init__(self, url: str, source_system: int, source_component: int, heartbeat: bool):
+        from pymavlink import mavutil
+
+        from companion.service import dialect
+
+        dialect.load()
+        os.environ["MAVLINK20"] = "1"
+        self.conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component, dialect=dialect.DIALECT)
+        self.mav = self.conn.mav
+        self.seen = Seen()
+        self.heartbeat = heartbeat
+        self._lock = threading.Lock()
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def send(self, msg) -> None:
+        with self._lock:
+            self.conn.mav.send(msg)
+
+    def _run(self) -> None:
+        next_hb = 0.0
+        while not self._stop:
+            now = time.time()
+            if self.heartbeat and now >= next_hb:
+                next_hb = now + 1.0
+                self.send(self.mav.heartbeat_encode(6, 8, 0, 0, 4))
+            try:
+                m = self.conn.recv_match(blocking=True, timeout=0.1)
+            except (OSError, ConnectionError):
+                time.sleep(0.1)
+                continue
+            if m is None:
+                continue
+            self._keep(m, time.time())
+
+    def _keep(self, m, now: float) -> None:
+        t = m.get_type()
+        s = self.seen
+        if t == "ATTITUDE" and m.get_srcComponent() == 1:
+            s.attitude.append((now, math.degrees(m.yaw) % 360.0, math.degrees(m.yawspeed)))
+        elif t == "SIMSTATE":
+            s.simstate.append((now, math.degrees(m.yaw) % 360.0))
+        elif t == "STATUSTEXT":
+            s.texts.append((now, m.get_srcSystem(), m.get_srcComponent(), m.text))
+        elif t == "NAMED_VALUE_FLOAT":
+            s.named.setdefault(m.name, []).append((now, float(m.value)))
+        elif t == "COMMAND_ACK":
+            s.acks.append((now, m.command, m.result, m.progress, m.result_param2))
+        elif t == "NORTH_FINDER_STATUS":
+            s.nf_status += 1
+        elif t == "RAW_IMU":
+            s.raw_gyro_z.append((now, m.zgyro))
+
+    def close(self) -> None:
+        self._stop = True
+        self._thread.join(2.0)
+        self.conn.close()
+
+
+def start_mavproxy(workdir: Path):
+    exe = os.environ.get("NF_MAVPROXY") or shutil.which("mavproxy.py")
+    if not exe:
+        raise FileNotFoundError("MAVProxy not found: set NF_MAVPROXY to mavproxy.py")
+    log = open(Path(workdir) / "mavproxy.log", "ab")
+    return subprocess.Popen([exe, "--master", f"tcp:127.0.0.1:{MAVPROXY_PORT}", "--source-system", "255",
+                             "--out", f"udp:127.0.0.1:{GCS_UDP_PORT}", "--non-interactive", "--state-basedir", str(workdir)],
+                            cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+
+
+def service_config(path: Path, recordings: Path, params_file: Path, profile: str = "tactical-mems", time_limit_s: float = 300.0,
+                   bias_instability_dps: float = 7.9e-4) -> Path:
+    """config/sim-sitl.yaml with a short alignment (10 s dwells, one lap or so) and no automatic start."""
+    import yaml
+
+    from companion.shipped import shipped_config_dir
+
+    d = yaml.safe_load((shipped_config_dir() / "sim-sitl.yaml").read_text())
+    d["procedure"]["schedule_noise"]["bias_instability_dps"] = bias_instability_dps
+    d["procedure"]["time_limit_s"] = time_limit_s
+    d["simulation"]["profile"] = profile
+    d["recordings_dir"] = str(recordings)
+    d["service"]["auto_align"]["enabled"] = False
+    d["service"]["params_file"] = str(params_file)
+    path.write_text(yaml.safe_dump(d))
+    return path
+
+
+def run_cli(args, cwd: Path, log_name: str, timeout_s: float | None = None, background: bool = False):
+    cmd = [sys.executable, "-m", "companion"] + [str(a) for a in args]
+    log = open(Path(cwd) / log_name, "ab")
+    p = subprocess.Popen(cmd, cwd=cwd, stdout=log, stderr=subprocess.STDOUT)
+    if background:
+        return p
+    p.wait(timeout_s)
+    return p.returncode
+
+
+def stop_process(p, sig=signal.SIGTERM, timeout_s: float = 15.0) -> int:
+    if p.poll() is None:
+        p.send_signal(sig)
+        try:
+            p.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    return p.returncode

@@ -1,0 +1,56 @@
+"""Acceptance against a real ArduSub SITL (issue 18's bar), skipped unless NF_ARDUSUB points at an ardusub
+binary (tests/sitl/README.md). About 20 minutes of wall time: SITL, MAVProxy and the service run in wall
+time. NF_SITL_CARRY_S sets how long the carried heading is watched (default 300 s; docs/service.md has
+the figures of a 3600 s run)."""
+
+import json
+import os
+
+import pytest
+
+import acceptance
+import harness
+
+pytestmark = [pytest.mark.sitl, pytest.mark.skipif(harness.ardusub_binary() is None, reason="NF_ARDUSUB is not set")]
+
+
+@pytest.fixture(scope="module")
+def figures(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sitl")
+    acceptance.main(["--out", str(out), "--carry-s", os.environ.get("NF_SITL_CARRY_S", "300")])
+    return json.loads((out / "figures.json").read_text())
+
+
+def test_setup_autopilot_sets_what_injection_needs(figures):
+    assert figures["setup_autopilot_rc"] == 0 and figures["setup_autopilot_after_restart_rc"] == 0
+
+
+def test_start_cancel_and_status_cross_ardupilot_and_mavproxy(figures):
+    assert figures["cancel"]["cancel_ack_result"] == 0 and figures["cancel"]["cancelled_ack_s"] < 2.0
+    saw = figures["gcs_saw"]
+    assert {"NF_STATE", "NF_PROG", "NF_HDG", "NF_SIG", "NF_EKF_ERR"} <= set(saw["named_values"])
+    assert "NF: acquiring" in saw["state_texts"] and "NF: injecting" in saw["state_texts"]
+
+
+def test_first_alignment_takes_within_a_second(figures):
+    f = figures["first_alignment"]
+    assert f["aligned_text"] and f["time_to_1deg_s"] is not None and f["time_to_1deg_s"] < 1.0
+    assert f["progress_monotone"] and f["progress_first_last"][1] == 99 and f["progress_acks"] > 100
+
+
+def test_the_carried_heading_holds_and_its_sigma_is_honest(figures):
+    c = figures["carry"]
+    assert c["max_abs_ekf_minus_ours_over_sigma"] < 3.0 and c["max_abs_ours_minus_truth_over_sigma"] < 3.0
+    assert c["max_abs_ekf_rate_dps"] < 0.05 and c["sigma_end_deg"] >= c["sigma_start_deg"]
+
+
+def test_a_90_deg_realignment_takes_within_5_s_without_overshoot(figures):
+    r = figures["realignment"]
+    assert abs(r["change_deg"]) > 80.0
+    assert r["time_to_1deg_s"] is not None and r["time_to_1deg_s"] < 5.0 and r["overshoot_deg"] < 2.0
+
+
+def test_sigterm_stops_cleanly(figures):
+    s = figures["sigterm"]
+    assert s["rc"] == 143 and set(s["journals"].values()) <= {"done", "failed"}
+    assert any("unaided" in t for t in s["texts"])
