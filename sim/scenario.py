@@ -10,7 +10,10 @@ from sim.vehicle_motion import VehicleMotionSpec
 class SimScenario:
     """Truth and conditions of one simulated rig.
 
-    true_heading_deg: heading of the turntable base x axis (the yaw stage at index 0 when level).
+    true_heading_deg: heading of the turntable's yaw-0 mark: the sensor x axis (level) with the yaw stage
+      approached positively to index 0, the way every dwell and home are approached. With yaw backlash
+      the output shaft then lags the motor by the backlash, so the base's motor zero is that much further
+      clockwise (`home_lag_deg`).
     base_tilt_deg: (roll, pitch) of the base mounting, so leveling is needed.
     sensor_mount_tilt_deg: (roll, pitch) of the sensor on the yaw stage.
     Gimbal order base -> roll stage -> pitch stage -> yaw stage -> sensor: once leveled at yaw 0,
@@ -35,6 +38,11 @@ class SimScenario:
     vehicle: VehicleMotionSpec = field(default_factory=VehicleMotionSpec)
     gyro_reference_temp_c: float = 25.0
     real_time: bool = False
+
+    @property
+    def home_lag_deg(self) -> float:
+        """How far the yaw output lags the motor after a positive approach (deg)."""
+        return 360.0 * self.yaw_backlash_steps / self.yaw_steps_per_rev
 
 
 def scenario_from_fields(f, latitude_deg: float) -> SimScenario:

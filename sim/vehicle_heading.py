@@ -3,8 +3,9 @@
 The simulated rig (sim/world.py) and the simulated autopilot (sim/autopilot.py) read and turn the same
 object, so a vehicle that turns turns the rig with it; with a real ArduPilot SITL the service feeds it
 from SITL's SIMSTATE / SIM_STATE (the simulation's own true attitude), so "truth" means the same thing
-for the rig and for SITL's vehicle. heading_deg is of the turntable base x axis (the vehicle's heading
-plus the mount offset); rate_dps the rotation rate about NED down.
+for the rig and for SITL's vehicle. heading_deg is of the turntable's yaw-0 mark (the sensor x axis with
+the yaw stage approached positively to index 0: the vehicle's heading plus the mount offset), whatever
+the stages do; rate_dps the rotation rate about NED down.
 """
 
 import math

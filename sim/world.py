@@ -2,8 +2,9 @@
 
 Frames: NED navigation; S-frame x forward, y right, z down. C (body to NED) of the sensor is
   R_z(H) R_y(base pitch) R_x(base roll) . R_x(roll stage) R_y(pitch stage) R_z(yaw stage) . R_y(mount pitch) R_x(mount roll)
-with H the true base heading (a shared sim.vehicle_heading.BaseHeading, so the base turns when the
-simulated vehicle does, about NED down at its rate). The gyro reads C^T (Earth rate + vehicle rate); the accelerometer reads
+with H the true base heading: the yaw-0 mark's (a shared sim.vehicle_heading.BaseHeading, so the base
+turns when the simulated vehicle does, about NED down at its rate) plus the yaw backlash, because the
+mark is where the output shaft sits after a positive approach to index 0. The gyro reads C^T (Earth rate + vehicle rate); the accelerometer reads
 the gravity direction C^T [0, 0, 1] g (a level still sensor reads +1 g on z), minus vehicle acceleration.
 """
 
@@ -73,7 +74,7 @@ class SimWorld:
     def sensor_to_ned(self, yaw_deg: float | None = None) -> np.ndarray:
         """True C (S-frame to NED) for the current stage angles (or another yaw stage angle)."""
         yaw = self.yaw.output_deg if yaw_deg is None else yaw_deg
-        return rot_z(self.base_heading.heading_deg) @ self._base_tilt @ rot_x(self.roll.output_deg) @ rot_y(self.pitch.output_deg) @ rot_z(yaw) @ self._mount
+        return rot_z(self.base_heading.heading_deg + self.scenario.home_lag_deg) @ self._base_tilt @ rot_x(self.roll.output_deg) @ rot_y(self.pitch.output_deg) @ rot_z(yaw) @ self._mount
 
     def sensor_heading_deg(self) -> float:
         """True heading of the sensor x axis now (the truth for the lap start when called there)."""

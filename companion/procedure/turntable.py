@@ -2,7 +2,9 @@
 
 Every yaw position is approached in the positive direction (a move that would end going negative
 overshoots by `approach_steps` and comes back), so the gear backlash sits on the same side at every
-stop. Coils are released while dwelling when configured (an energised 28BYJ-48 heats and shakes the
+stop. Until the first approach the side the gear train rests on is unknown (power-up, a restored index),
+so the first move_yaw_to always approaches, even to the index it is at: the yaw-0 mark is the output
+shaft's position after a positive approach to index 0, at every dwell and at home alike. Coils are released while dwelling when configured (an energised 28BYJ-48 heats and shakes the
 gyro). The turntable never decides on its own whether it may move: the caller checks safety.
 """
 
@@ -29,6 +31,7 @@ class Turntable:
         self.yaw_index = 0
         self.roll_index = 0
         self.pitch_index = 0
+        self.yaw_approached = False
 
     @property
     def yaw_deg(self) -> float:
@@ -44,12 +47,13 @@ class Turntable:
         """Go to the absolute yaw (deg from home), ending with a positive approach, then settle."""
         target = self.yaw_steps_for(yaw_deg)
         delta = target - self.yaw_index
-        if delta < 0:
+        if delta < 0 or (not self.yaw_approached and delta < self.approach_steps):
             self.yaw.move(delta - self.approach_steps)
             self.yaw.move(self.approach_steps)
         elif delta > 0:
             self.yaw.move(delta)
         self.yaw_index = target
+        self.yaw_approached = True
         self._settle()
 
     def step_roll(self, steps: int) -> None:

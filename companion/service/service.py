@@ -733,6 +733,7 @@ class NorthFinderService:
         roll, pitch, yaw = self._guards
         tt = self.turntable
         tt.roll_index, tt.pitch_index, tt.yaw_index = roll.position_steps, pitch.position_steps, yaw.position_steps
+        tt.yaw_approached = False
 
     def _home(self) -> None:
         """Bring the stages back to where the last run started (a run aborted mid-move left them elsewhere)."""

@@ -161,3 +161,20 @@ def test_noise_free_carry_does_not_move_the_heading(tmp_path):
         assert abs(wrap_180(b.service.carried.heading_deg() - h0)) < 1e-3
     finally:
         b.close()
+
+
+@pytest.mark.parametrize("backlash_steps", [0, 3, 10])
+def test_noise_free_with_backlash_tilt_and_temperature_the_vehicle_heading_is_right(tmp_path, backlash_steps):
+    """The yaw-0 mark is the output shaft after a positive approach (the first move approaches too, from
+    an unknown gear side); the vehicle's truth (the simulated autopilot's) does not follow the stage.
+    Tolerance: a quarter of a yaw step (0.044 deg), the stage's resolution."""
+    b = bundle(tmp_path, simulation={"profile": "ideal", "yaw_backlash_steps": backlash_steps})
+    try:
+        from companion.service import commands as cmd
+
+        out = b.service.run_alignment(cmd.StartRequest(1, None, None, None, "test"))
+        step_deg = 360.0 / b.rig.world.yaw.steps_per_rev
+        assert abs(wrap_180(out.heading_deg - b.autopilot.true_yaw_deg)) < step_deg / 4
+        assert abs(wrap_180(out.heading_deg - out.truth_heading_deg)) < step_deg / 4
+    finally:
+        b.close()
