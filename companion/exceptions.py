@@ -9,6 +9,10 @@ class ConfigError(NorthFinderError):
     """A configuration file or key is missing, malformed or out of range (message names file and key)."""
 
 
+class AlreadyRunning(NorthFinderError):
+    """Another north-finder holds the recordings directory or the rig (message names the process)."""
+
+
 class RecordingFormatError(NorthFinderError):
     """A recording does not follow format v1 (message names file, line and column where known)."""
 

@@ -25,10 +25,13 @@ class ConfiguredRig:
     world: object | None = None
     hardware: object | None = None
     emulation: object | None = None
+    lock: object | None = None
 
     def close(self) -> None:
         if self.hardware is not None:
             self.hardware.close()
+        if self.lock is not None:
+            self.lock.release()
 
 
 def _restore(world, indices) -> None:
@@ -73,10 +76,14 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None, resto
     from companion.hardware.clock import MonotonicClock
     from companion.hardware.rig import open_pi_buses, open_rig
 
+    from companion.instance_lock import rig_lock
+
     clock = MonotonicClock()
+    lock = rig_lock()
     try:
         hw = open_rig(config.rig, open_pi_buses(config.rig), clock)
     except (OSError, ImportError) as exc:
+        lock.release()
         raise SensorError(f"{config.source}: cannot open the rig's devices ({exc}); `north-finder hw-check` lists each one") from None
     return ConfiguredRig("pi", clock, hw.imu, hw.turntable(clock, pr.release_coils_when_dwelling, pr.settle_s), config.rig.sensors_metadata(),
-                         None, hardware=hw)
+                         None, hardware=hw, lock=lock)

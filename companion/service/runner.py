@@ -22,12 +22,15 @@ class ServiceBundle:
     link: MavlinkLink
     autopilot: object | None = None
     ground_station: object | None = None
+    lock: object | None = None
 
     def close(self) -> None:
         for part in (self.ground_station, self.autopilot, self.link):
             if part is not None:
                 part.close()
         self.rig.close()
+        if self.lock is not None:
+            self.lock.release()
 
 
 def params_from_config(config) -> ServiceParams:
@@ -58,6 +61,19 @@ def params_from_config(config) -> ServiceParams:
 
 
 def build_service(config, profile: str | None = None, laps: int | None = None, on_event=None, with_ground_station: bool = True) -> ServiceBundle:
+    """The service and its parts; one per recordings directory (a second one raises AlreadyRunning, naming
+    the holder) and, on the Pi, one per rig."""
+    from companion.instance_lock import recordings_lock
+
+    lock = recordings_lock(config.recordings_dir)
+    try:
+        return _build_service(config, profile, laps, on_event, with_ground_station, lock)
+    except BaseException:
+        lock.release()
+        raise
+
+
+def _build_service(config, profile, laps, on_event, with_ground_station, lock) -> ServiceBundle:
     sv = config.service
     from companion.recording.journal import latest_running
 
@@ -89,7 +105,7 @@ def build_service(config, profile: str | None = None, laps: int | None = None, o
                                  config.recordings_dir, pollers, on_event, observers)
     if cut_short is not None:
         service.offer_resume(*cut_short)
-    return ServiceBundle(service, rig, link, autopilot, gcs)
+    return ServiceBundle(service, rig, link, autopilot, gcs, lock)
 
 
 def open_link(config, clock, truth=None, with_ground_station: bool = True):
