@@ -91,7 +91,7 @@ class SimAutopilotLog:
     vpe: list = field(default_factory=list)
     statustexts_sent: list = field(default_factory=list)
     forwarded_to_gcs: int = 0
-    dropped_unknown: list = field(default_factory=list)
+    dropped_unknown: dict = field(default_factory=dict)
     commands: list = field(default_factory=list)
 
 
@@ -253,7 +253,7 @@ class SimAutopilot:
 
     def _forward(self, msg, to) -> None:
         if msg.get_msgId() not in self.known_ids:
-            self.log.dropped_unknown.append(msg.get_type())
+            self.log.dropped_unknown[msg.get_type()] = self.log.dropped_unknown.get(msg.get_type(), 0) + 1
             return
         try:
             to.write(msg.get_msgbuf())

@@ -39,7 +39,6 @@ class VehicleState:
         self.origin_latitude_deg: float | None = None
         self.attitude_yaw_rad: float | None = None
         self.attitude_time_s: float | None = None
-        self.yaw_rate_dps: float | None = None
         self.time_boot_ms: int | None = None
         self.reboots = 0
         self.statustexts: list[tuple[float, int, str]] = []
@@ -72,7 +71,6 @@ class VehicleState:
             self.time_boot_ms = msg.time_boot_ms
             self.attitude_yaw_rad = float(msg.yaw)
             self.attitude_time_s = now_s
-            self.yaw_rate_dps = math.degrees(msg.yawspeed)
             if max(abs(msg.rollspeed), abs(msg.pitchspeed)) > math.radians(self.limits.max_rate_dps):
                 self.last_motion_s = now_s
         elif t in ("RAW_IMU", "SCALED_IMU", "SCALED_IMU2"):

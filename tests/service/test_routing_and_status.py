@@ -14,7 +14,7 @@ def test_command_cancel_is_dropped_by_the_router_and_the_cancel_command_is_not(t
         seen = {}
         after(b, 1.0, lambda now: b.ground_station.start(laps=3))
         after(b, 30.0, lambda now: b.ground_station.command_cancel())
-        after(b, 60.0, lambda now: seen.update(running=b.service.running, dropped=list(b.autopilot.log.dropped_unknown)))
+        after(b, 60.0, lambda now: seen.update(running=b.service.running, dropped=dict(b.autopilot.log.dropped_unknown)))
         after(b, 61.0, lambda now: b.ground_station.cancel())
         serve_until(b, lambda s: bool(s.outcomes), max_s=600.0)
         serve_until(b, lambda s: False, max_s=1.0)
