@@ -27,6 +27,7 @@ turns with the vehicle.
 
 import math
 import os
+from collections import deque
 from dataclasses import dataclass, field
 
 from companion.northfinding.circular import wrap_360
@@ -47,6 +48,7 @@ MAV_PARAM_TYPE_REAL32 = 9
 TILT_ALIGN_S = 5.0
 HEALTH_TIMEOUT_S = 0.3
 EXTNAV_YAW_SOURCE = 6.0
+VPE_LOG_MAX = 20000
 
 DEFAULT_PARAMS = {"AHRS_EKF_TYPE": 3.0, "VISO_TYPE": 0.0, "EK3_SRC1_YAW": 1.0, "EK3_SRC2_YAW": 1.0, "VISO_YAW_M_NSE": 0.2,
                   "EK3_SRC_OPTIONS": 0.0, "COMPASS_USE": 1.0}
@@ -88,8 +90,8 @@ class ExtNavState:
 
 @dataclass
 class SimAutopilotLog:
-    vpe: list = field(default_factory=list)
-    statustexts_sent: list = field(default_factory=list)
+    vpe: deque = field(default_factory=lambda: deque(maxlen=VPE_LOG_MAX))
+    statustexts_sent: deque = field(default_factory=lambda: deque(maxlen=1000))
     forwarded_to_gcs: int = 0
     dropped_unknown: dict = field(default_factory=dict)
     commands: list = field(default_factory=list)

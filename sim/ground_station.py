@@ -4,6 +4,7 @@ COMMAND_LONG) and parameter requests, and keeps what comes back (COMMAND_ACK, ST
 NAMED_VALUE_FLOAT, PARAM_VALUE; NORTH_FINDER_STATUS where a router lets it through)."""
 
 import os
+from collections import deque
 
 from companion.service import dialect
 
@@ -20,7 +21,7 @@ class SimGroundStation:
         self.mav = self.conn.mav
         self.target_system, self.target_component = target_system, target_component
         self.acks, self.texts, self.status, self.params, self.heartbeats = [], [], [], {}, []
-        self.named: dict[str, list[tuple[float, float]]] = {}
+        self.named: dict[str, deque] = {}
         self._next_hb = None
 
     def poll(self, now: float) -> None:
@@ -39,7 +40,7 @@ class SimGroundStation:
             elif t == "NORTH_FINDER_STATUS":
                 self.status.append((now, m))
             elif t == "NAMED_VALUE_FLOAT":
-                self.named.setdefault(m.name, []).append((now, m.value))
+                self.named.setdefault(m.name, deque(maxlen=3600)).append((now, m.value))
             elif t == "PARAM_VALUE" and m.get_srcComponent() == self.target_component:
                 self.params[m.param_id] = m.param_value
             elif t == "HEARTBEAT":

@@ -147,7 +147,7 @@ def test_injection_stream_follows_the_rules(svc):
 
 def test_nothing_is_injected_before_a_heading_exists(svc):
     serve_until(svc, lambda s: False, max_s=30.0)
-    assert svc.autopilot.log.vpe == [] and not svc.autopilot.ekf.aligned
+    assert len(svc.autopilot.log.vpe) == 0 and not svc.autopilot.ekf.aligned
 
 
 def test_a_second_alignment_resets_the_ekf_yaw(svc):
