@@ -106,7 +106,44 @@ def _parser() -> argparse.ArgumentParser:
     hw = sub.add_parser("hw-check", help="probe the gyro, accelerometer and steppers; exit non-zero if any failed")
     hw.add_argument("--config", help="service config YAML with hardware: pi (or emulated)")
     hw.set_defaults(func=_cmd_hw_check)
+
+    home = sub.add_parser("home", help="home the yaw stage: --at-mark confirms it sits at its mark (service stopped)")
+    home.add_argument("--config", help="service config YAML (its recordings_dir)")
+    home.add_argument("--at-mark", action="store_true", help="the operator confirms the yaw stage sits at its mark")
+    home.set_defaults(func=_cmd_home)
     return p
+
+
+def _cmd_home(args) -> int:
+    """Operator homing with the service stopped (it holds the recordings directory's lock while it runs;
+    then MAV_CMD_NORTH_FINDER_HOMED from the ground station does the same)."""
+    from companion.config import load_config
+    from companion.exceptions import AlreadyRunning
+    from companion.instance_lock import recordings_lock
+    from companion.recording.journal import latest_running, update_journal
+    from companion.service.stage_state import StageState, read_stage_state, write_stage_state
+
+    config = load_config(args.config)
+    if not args.at_mark:
+        raise NorthFinderError("this rig has no home switch configured: turn the yaw stage to its mark by hand, then "
+                               "`north-finder home --at-mark`")
+    try:
+        lock = recordings_lock(config.recordings_dir)
+    except AlreadyRunning as exc:
+        raise NorthFinderError(f"{exc}; the service is running: send MAV_CMD_NORTH_FINDER_HOMED (param1 = 1) from the ground station") from None
+    try:
+        try:
+            before = read_stage_state(config.recordings_dir, StageState.unknown("never homed"))
+        except NorthFinderError as exc:
+            before = StageState.unknown(str(exc))
+        cut_short = latest_running(config.recordings_dir)
+        if cut_short is not None and cut_short[1].moving:
+            update_journal(cut_short[0], cut_short[1], state="abandoned", reason="cut short while the turntable moved; the stage was homed by the operator")
+        write_stage_state(config.recordings_dir, StageState.known("operator confirmation (north-finder home --at-mark)"))
+    finally:
+        lock.release()
+    print(f"yaw stage homed (was {'known' if before.yaw_known else 'unknown: ' + before.reason})")
+    return 0
 
 
 def _cmd_calibrate(args) -> int:
@@ -328,6 +365,9 @@ def _cmd_run(args) -> int:
         service.serve(until=(lambda s: s.alignment_done()) if once else None, max_s=limit_s)
         if service.stop_requested:
             return stopped()
+        if not service.outcomes and not service.stage.known:
+            raise NorthFinderError(f"no alignment: the {service.stage.refusal()} (`north-finder home --at-mark` with the service "
+                                   "stopped, or MAV_CMD_NORTH_FINDER_HOMED from the ground station)")
         if not service.outcomes:
             raise NorthFinderError(f"no alignment within {limit_s:g} s of service time: the vehicle was never disarmed and still, and no start command came")
         code = _report_run(args, bundle, events, time.perf_counter() - t0)

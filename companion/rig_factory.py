@@ -27,6 +27,13 @@ class ConfiguredRig:
     emulation: object | None = None
     lock: object | None = None
 
+    def operator_homes(self) -> None:
+        """The operator put the yaw stage at its mark: a simulated one is put there (output shaft at the
+        mark, the motor the backlash ahead); a real one already is."""
+        if self.world is not None:
+            self.world.yaw.motor_steps = 0
+            self.world.yaw.output_steps = -float(self.world.scenario.yaw_backlash_steps)
+
     def close(self) -> None:
         if self.hardware is not None:
             self.hardware.close()

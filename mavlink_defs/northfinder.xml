@@ -19,6 +19,7 @@
       <entry value="3" name="NORTH_FINDER_STATE_PAUSED"><description>Waiting: vehicle armed or moving, or the link to the autopilot is down.</description></entry>
       <entry value="4" name="NORTH_FINDER_STATE_INJECTING"><description>A heading is ready and is being streamed to the autopilot.</description></entry>
       <entry value="5" name="NORTH_FINDER_STATE_FAILED"><description>The last run failed (STATUSTEXT says why).</description></entry>
+      <entry value="6" name="NORTH_FINDER_STATE_STAGE_UNKNOWN"><description>The yaw stage's position is unknown (a crash during a move, a slipped stage, never homed): nothing is injected and no run starts until it is homed (MAV_CMD_NORTH_FINDER_HOMED).</description></entry>
     </enum>
     <enum name="MAV_CMD">
       <entry value="42910" name="MAV_CMD_NORTH_FINDER_START" hasLocation="false" isDestination="false">
@@ -34,6 +35,16 @@
       <entry value="42911" name="MAV_CMD_NORTH_FINDER_CANCEL" hasLocation="false" isDestination="false">
         <description>Cancel the north-finding run in progress on the north-finder companion (component 191), as a COMMAND_LONG so that it crosses every MAVLink router (ArduPilot drops COMMAND_CANCEL, which its dialect lacks). Answered with COMMAND_ACK ACCEPTED (and the run's start command with CANCELLED) or FAILED when no run is in progress.</description>
         <param index="1">Reserved (0).</param>
+        <param index="2">Reserved (0).</param>
+        <param index="3">Reserved (0).</param>
+        <param index="4">Reserved (0).</param>
+        <param index="5">Reserved (0).</param>
+        <param index="6">Reserved (0).</param>
+        <param index="7">Reserved (0).</param>
+      </entry>
+      <entry value="42912" name="MAV_CMD_NORTH_FINDER_HOMED" hasLocation="false" isDestination="false">
+        <description>The operator confirms that the turntable's yaw stage sits at its mark (homing without a home switch). Answered with COMMAND_ACK ACCEPTED, TEMPORARILY_REJECTED during a run, DENIED for other parameters.</description>
+        <param index="1" label="At mark" minValue="1" maxValue="1" increment="1">1: the yaw stage is at its mark.</param>
         <param index="2">Reserved (0).</param>
         <param index="3">Reserved (0).</param>
         <param index="4">Reserved (0).</param>

@@ -57,6 +57,11 @@ class SimGroundStation:
         d = dialect.load()
         self.mav.command_long_send(self.target_system, self.target_component, d.MAV_CMD_NORTH_FINDER_CANCEL, 0, 0, 0, 0, 0, 0, 0, 0)
 
+    def homed(self, at_mark: float = 1.0) -> None:
+        """MAV_CMD_NORTH_FINDER_HOMED: the operator confirms the yaw stage sits at its mark."""
+        d = dialect.load()
+        self.mav.command_long_send(self.target_system, self.target_component, d.MAV_CMD_NORTH_FINDER_HOMED, 0, at_mark, 0, 0, 0, 0, 0, 0)
+
     def command_cancel(self) -> None:
         """COMMAND_CANCEL (id 80): ArduPilot's routing drops it (not in its dialect)."""
         d = dialect.load()

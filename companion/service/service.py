@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
-from companion.exceptions import MethodInputError, NorthFinderError, RunAborted, ServiceStopping
+from companion.exceptions import MethodInputError, NorthFinderError, RunAborted, ServiceStopping, TurntableError
 from companion.methods import estimate_heading
 from companion.northfinding.circular import wrap_180, wrap_360
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
@@ -50,6 +50,7 @@ from companion.service import commands as cmd
 from companion.service import injection
 from companion.service.guards import ChunkedImu, GuardedStepper
 from companion.service.injector import Injector
+from companion.service.stage_state import StageKeeper
 from companion.service.params import (
     BY_NAME,
     PARAM_INDEX,
@@ -74,7 +75,6 @@ MAV_SEVERITY_NOTICE = 5
 MAV_SEVERITY_INFO = 6
 STEPPER_CHUNK = 16
 TLOG_FILE = "telemetry.tlog"
-STATES = {"idle": 0, "leveling": 1, "acquiring": 2, "paused": 3, "injecting": 4, "failed": 5}
 
 
 @dataclass(frozen=True)
@@ -127,6 +127,9 @@ class NorthFinderService:
         self.stop_requested = ""
         self.outcomes: list[AlignmentOutcome] = []
         self.injector = Injector(settings, link, self.vehicle, self.statustext, self._confirmed)
+        self.stage = StageKeeper(recordings_dir, getattr(rig, "kind", "sim"), self.statustext)
+        if not self.stage.known:
+            self.state = "stage_unknown"
         self._next_heartbeat_s = self.started_s
         self._next_status_s = self.started_s
         self._next_progress_s = self.started_s
@@ -253,6 +256,9 @@ class NorthFinderService:
         if msg.command == self.mav_cmds[1]:
             self._cancel(who)
             return
+        if msg.command == self.mav_cmds[2]:
+            self._on_homed(who, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7))
+            return
         if msg.command != self.mav_cmd_start:
             self._ack(cmd.MAV_RESULT_UNSUPPORTED, who=who)
             return
@@ -280,12 +286,12 @@ class NorthFinderService:
         self._ack(cmd.MAV_RESULT_IN_PROGRESS, 0)
 
     @property
-    def mav_cmds(self) -> tuple[int, int]:
-        """(MAV_CMD_NORTH_FINDER_START, MAV_CMD_NORTH_FINDER_CANCEL) from the generated dialect."""
+    def mav_cmds(self) -> tuple[int, int, int]:
+        """(MAV_CMD_NORTH_FINDER_START, _CANCEL, _HOMED) from the generated dialect."""
         from companion.service import dialect
 
         d = dialect.load()
-        return d.MAV_CMD_NORTH_FINDER_START, d.MAV_CMD_NORTH_FINDER_CANCEL
+        return d.MAV_CMD_NORTH_FINDER_START, d.MAV_CMD_NORTH_FINDER_CANCEL, d.MAV_CMD_NORTH_FINDER_HOMED
 
     @property
     def mav_cmd_start(self) -> int:
@@ -303,6 +309,33 @@ class NorthFinderService:
                 self._ack(cmd.MAV_RESULT_FAILED, who=who)
             self.statustext(MAV_SEVERITY_WARNING, "NF: cancel: no run in progress")
 
+    def _stage_lost(self, why: str) -> None:
+        """Nothing is injected or aligned until the stage is homed (stage_state.py)."""
+        self.stage.lost(why)
+        self.injector.drop("yaw stage position unknown")
+        self.set_state("stage_unknown", "home the yaw stage")
+
+    def _on_homed(self, who: _Requester, params) -> None:
+        """The operator confirms the yaw stage sits at its mark (param1 = 1, the rest 0)."""
+        if not all(math.isfinite(p) for p in params) or params[0] != 1 or any(params[1:]):
+            self._ack(cmd.MAV_RESULT_DENIED, who=who)
+            self.statustext(MAV_SEVERITY_ERROR, "NF: homed: param1 must be 1 (at the mark), rest 0")
+            return
+        if self.running:
+            self._ack(cmd.MAV_RESULT_TEMPORARILY_REJECTED, who=who)
+            self.statustext(MAV_SEVERITY_WARNING, "NF: a run is in progress; homing refused")
+            return
+        tt = self.turntable
+        tt.yaw_index, tt.yaw_approached = 0, False
+        self._guards[2].position_steps = 0
+        operator_homes = getattr(self.rig, "operator_homes", None)
+        if operator_homes is not None:
+            operator_homes()
+        self.stage.homed(f"operator confirmation from system {who.system}")
+        self._ack(cmd.MAV_RESULT_ACCEPTED, who=who)
+        if self.state == "stage_unknown":
+            self.set_state("idle")
+
     def _on_cancel(self, msg) -> None:
         if self.vehicle.sysid is None or not self._for_us(msg) or msg.command != self.mav_cmd_start:
             return
@@ -319,7 +352,7 @@ class NorthFinderService:
             return "vehicle armed: turntable must not move"
         if self._latitude() is None:
             return "no latitude (config or autopilot origin)"
-        return ""
+        return self.stage.refusal()
 
     def _latitude(self) -> float | None:
         lat = self.params.latitude_deg
@@ -404,6 +437,12 @@ class NorthFinderService:
                 self._ack(cmd.MAV_RESULT_IN_PROGRESS, min(99, self.progress))
         self.injector.periodic(now, bool(self.params.inject))
 
+    def _state_code(self) -> int:
+        """The NORTH_FINDER_STATE value of the generated dialect for the current state."""
+        from companion.service import dialect
+
+        return getattr(dialect.load(), f"NORTH_FINDER_STATE_{self.state.upper()}")
+
     def _send_status(self, now: float) -> None:
         nan = float("nan")
         heading = sigma = nan
@@ -412,10 +451,10 @@ class NorthFinderService:
         roll, pitch = self.tilt_deg if self.tilt_deg is not None else (nan, nan)
         uptime_ms = int((now - self.started_s) * 1000) & 0xFFFFFFFF
         self.link.send(self.mav.north_finder_status_encode(
-            uptime_ms, STATES[self.state], min(100, self.progress), self.laps_done,
+            uptime_ms, self._state_code(), min(100, self.progress), self.laps_done,
             heading, sigma, roll, pitch, self.temp_c if self.temp_c is not None else nan))
         ekf_err = self.injector.ekf_error_deg()
-        for name, value in (("NF_STATE", STATES[self.state]), ("NF_PROG", min(100, self.progress)), ("NF_HDG", heading),
+        for name, value in (("NF_STATE", self._state_code()), ("NF_PROG", min(100, self.progress)), ("NF_HDG", heading),
                             ("NF_SIG", sigma), ("NF_EKF_ERR", nan if ekf_err is None else ekf_err)):
             self.link.send(self.mav.named_value_float_encode(uptime_ms, name.encode(), float(value)))
 
@@ -480,7 +519,7 @@ class NorthFinderService:
 
     # ---- the alignment run ---------------------------------------------------------------------
     def auto_start_due(self) -> bool:
-        if not self.params.auto_align or self.running or self.pending_start is not None or self.single_alignment:
+        if not self.params.auto_align or self.running or self.pending_start is not None or self.single_alignment or not self.stage.known:
             return False
         now = self.clock.monotonic_s()
         if self.carried is not None and now - self.carried.aligned_at_s < self.params.fresh_heading_s:
@@ -607,6 +646,8 @@ class NorthFinderService:
             self._note_actual_position()
             self.turntable.release_all()
             self._close_journal(out, "failed", str(exc))
+            if isinstance(exc, TurntableError):
+                self._stage_lost(f"a stage slipped: {exc}")
             return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
         self._close_journal(out, "done", stop.last.reason if stop.last else "", moving=False)
         self.tilt_deg = (run.leveling.roll_deg, run.leveling.pitch_deg)
@@ -666,6 +707,8 @@ class NorthFinderService:
         still, if the gap and the vehicle's attitude allow; else abandoned (its recording kept)."""
         self.resumable = (Path(directory), entry)
         self._event(f"run cut short found: {directory} (next lap {entry.next_lap} position {entry.next_position})")
+        if entry.moving:
+            self._stage_lost(f"run {Path(directory).name} was cut short while the turntable moved")
 
     def _try_resume(self) -> None:
         directory, e = self.resumable

@@ -1,0 +1,114 @@
+"""A crash during a move leaves the yaw stage's position unknown: the service injects nothing and starts
+nothing until the operator homes it; then the heading is right again."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+from svc_support import after, serve_until
+
+from companion.cli import main
+from companion.config import load_config
+from companion.northfinding.circular import wrap_180
+from companion.recording.journal import read_journal
+from companion.service.runner import build_service
+from companion.service.stage_state import read_stage_state
+from companion.shipped import shipped_config_dir
+
+RUN = "import sys; from companion.cli import main; sys.exit(main(['run', '--config', sys.argv[1], '--json']))"
+
+
+def config(tmp_path, profile="ideal"):
+    d = yaml.safe_load((shipped_config_dir() / "sim.yaml").read_text())
+    d["procedure"] = {"method": "kalman", "schedule": "paper", "dwell_s": 3.0, "laps": 1, "settle_s": 0.2}
+    d["simulation"].update({"sample_rate_hz": 20.0, "profile": profile})
+    d["service"]["auto_align"] = {"enabled": True, "stationary_s": 5.0}
+    d["recordings_dir"] = str(tmp_path / "runs")
+    p = tmp_path / "svc.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def crash_while_moving(cfg, root):
+    proc = subprocess.Popen([sys.executable, "-c", RUN, str(cfg)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONHASHSEED": "0"})
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None:
+        for j in root.glob("run-*/journal.json"):
+            try:
+                d = json.loads(j.read_text())
+            except ValueError:
+                continue
+            if d["moving"] and d["positions_done"] >= 3:
+                proc.send_signal(signal.SIGKILL)
+                proc.wait()
+                return j.parent
+        time.sleep(0.002)
+    proc.kill()
+    raise AssertionError("never caught the turntable moving")
+
+
+def test_after_a_crash_mid_move_nothing_is_injected_until_homed_then_the_heading_is_right(tmp_path):
+    cfg = config(tmp_path)
+    run_dir = crash_while_moving(cfg, tmp_path / "runs")
+    events = []
+    b = build_service(load_config(cfg), on_event=events.append)
+    try:
+        s = b.service
+        assert not s.stage.known and "cut short while the turntable moved" in s.stage.state.reason
+        serve_until(b, lambda x: False, max_s=60.0)
+        assert s.outcomes == [] and len(b.autopilot.log.vpe) == 0 and s.state == "stage_unknown"
+        assert read_journal(run_dir).state == "abandoned"
+        b.ground_station.start(laps=1)
+        serve_until(b, lambda x: False, max_s=3.0)
+        assert any("yaw stage position unknown" in t for _, _, t in b.ground_station.texts)
+        assert [m.result for _, m in b.ground_station.acks] == [2]
+        named = b.ground_station.named["NF_STATE"][-1][1]
+        assert named == 6
+        b.ground_station.homed()
+        serve_until(b, lambda x: x.outcomes and x.alignment_done(), max_s=600.0)
+        out = s.outcomes[-1]
+        step_deg = 360.0 / b.rig.world.yaw.steps_per_rev
+        assert out.ok and out.accepted and abs(wrap_180(out.heading_deg - b.autopilot.true_yaw_deg)) < step_deg / 4
+        assert read_stage_state(tmp_path / "runs", None).yaw_known
+    finally:
+        b.close()
+
+
+def test_homing_at_the_mark_from_the_command_line_with_the_service_stopped(tmp_path, capsys):
+    cfg = config(tmp_path)
+    run_dir = crash_while_moving(cfg, tmp_path / "runs")
+    assert main(["home", "--config", str(cfg)]) == 2
+    assert "no home switch" in capsys.readouterr().err
+    assert main(["home", "--config", str(cfg), "--at-mark"]) == 0
+    assert "yaw stage homed (was unknown: never homed)" in capsys.readouterr().out
+    assert read_journal(run_dir).state == "abandoned" and read_stage_state(tmp_path / "runs", None).yaw_known
+    assert main(["run", "--config", str(cfg), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["autopilot_accepted"] and abs(wrap_180(d["heading_deg"] - d["truth_heading_deg"])) < 0.05
+
+
+def test_a_bad_homed_command_is_denied(tmp_path):
+    from svc_support import bundle
+
+    b = bundle(tmp_path)
+    try:
+        after(b, 1.0, lambda now: b.ground_station.homed(0.5))
+        serve_until(b, lambda x: False, max_s=3.0)
+        assert [m.result for _, m in b.ground_station.acks] == [2]
+    finally:
+        b.close()
+
+
+@pytest.mark.parametrize("corrupt", ["{", json.dumps({"format": "other", "version": 1})])
+def test_an_unreadable_stage_file_counts_as_unknown(tmp_path, corrupt):
+    from companion.service.stage_state import StageKeeper
+
+    (tmp_path / "stage.json").write_text(corrupt)
+    k = StageKeeper(tmp_path, "sim", lambda sev, text: None)
+    assert not k.known and "unreadable" in k.state.reason
