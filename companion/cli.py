@@ -396,7 +396,7 @@ def _report_run(args, bundle, events, wall_s: float) -> int:
             print(f"alignment failed: {outcome.reason}")
         return 2
     extra = {"recording": str(outcome.recording), "hardware": bundle.rig.kind, "stop_reason": outcome.reason,
-             "vehicle_heading_deg": outcome.heading_deg, "vehicle_sigma_deg": outcome.sigma_deg,
+             "vehicle_heading_deg": outcome.heading_deg, "vehicle_sigma_deg": outcome.sigma_deg, "sigma_parts_deg": outcome.sigma_parts_deg,
              "mount_yaw_offset_deg": service.params.mount_yaw_deg, "autopilot_accepted": outcome.accepted,
              "autopilot_detail": outcome.acceptance_detail, "service_time_h": virtual_h}
     if bundle.rig.world is not None:
@@ -407,7 +407,8 @@ def _report_run(args, bundle, events, wall_s: float) -> int:
         return 0
     print(f"{virtual_h:.2f} h of service time in {wall_s:.1f} s; recording {outcome.recording}; stopped: {outcome.reason}")
     print(format_result(outcome.result, outcome.truth_heading_deg if service.params.mount_yaw_deg == 0 else None))
-    print(f"vehicle heading {outcome.heading_deg:.2f} +- {outcome.sigma_deg:.2f} deg (mount offset {service.params.mount_yaw_deg:g} deg)")
+    print(f"vehicle heading {outcome.heading_deg:.2f} +- {outcome.sigma_deg:.2f} deg (mount offset {service.params.mount_yaw_deg:g} deg; "
+          f"sigma mostly {outcome.sigma_parts_deg['dominant'].replace('_', ' ')})")
     verdict = {True: "accepted", False: "NOT accepted", None: "unknown"}[outcome.accepted]
     print(f"autopilot: {verdict} - {outcome.acceptance_detail}")
     return 0

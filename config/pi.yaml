@@ -34,6 +34,10 @@ service:
   signing_key: null
   autopilot: ardupilot
   mount_yaw_offset_deg: 0.0    # measure it: turntable home x axis from the vehicle x axis, clockwise
+  stage_uncertainty:           # adds to the estimator's sigma for the vehicle heading (docs/service.md)
+    backlash_residual_sd_deg: 0.09 # half a yaw step: what varies of the 28BYJ-48's backlash from stop to stop (assumed; measure it)
+    home_repeatability_sd_deg: 0.5 # the operator's eye on the yaw-0 mark (no home switch)
+    mount_offset_sd_deg: 0.2       # how well the turntable-to-vehicle offset was measured
   auto_align:
     enabled: true
     stationary_s: 60.0

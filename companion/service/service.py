@@ -39,6 +39,7 @@ from companion.methods import estimate_heading
 from companion.northfinding.circular import wrap_180, wrap_360
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.heading_carry import vertical_rate_offset
+from companion.northfinding.stage_uncertainty import sigma_parts_deg
 from companion.procedure.acquisition import DwellCollector
 from companion.procedure.leveling import tilt_deg
 from companion.procedure.north_finding_run import run_acquisition
@@ -91,6 +92,7 @@ class AlignmentOutcome:
     accepted: bool | None = None
     acceptance_detail: str = ""
     truth_heading_deg: float | None = None
+    sigma_parts_deg: dict | None = None
 
 
 @dataclass
@@ -661,15 +663,18 @@ class NorthFinderService:
             return self._failed("the method gave no heading with a sigma", out, cmd.MAV_RESULT_FAILED)
         vehicle_heading = wrap_360(result.heading_deg - p.mount_yaw_deg)
         level_laps = {d.lap for d in recorded.dwells() if schedule.tilt_steps_for_lap(d.lap) == (0, 0)}
-        self.injector.new_heading(vehicle_heading, result.sigma_deg, vertical_rate_offset(recorded.dwells(), level_laps), self.clock.monotonic_s())
+        parts = sigma_parts_deg(result.sigma_deg, self.turntable.yaw.steps_per_rev, self.settings.stage_uncertainty)
+        sigma = parts["total"]
+        self.injector.new_heading(vehicle_heading, sigma, vertical_rate_offset(recorded.dwells(), level_laps), self.clock.monotonic_s())
         self.set_state("injecting" if p.inject else "idle")
         self.progress = 100
         self._ack(cmd.MAV_RESULT_ACCEPTED, 100, int(round(vehicle_heading * 100)))
-        self.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {vehicle_heading:.2f} +- {result.sigma_deg:.2f} deg")
+        self.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {vehicle_heading:.2f} +- {sigma:.2f} deg")
         self._event(f"stopped: {stop.last.reason if stop.last else ''}")
         t = recorded.meta.truth_heading_deg
         truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
-        return AlignmentOutcome(True, vehicle_heading, result.sigma_deg, result, stop.last.reason if stop.last else "", out, truth_heading_deg=truth)
+        return AlignmentOutcome(True, vehicle_heading, sigma, result, stop.last.reason if stop.last else "", out, truth_heading_deg=truth,
+                                sigma_parts_deg=parts)
 
     def _close_journal(self, out, state: str, reason: str, **changes) -> None:
         self._journal_write(state=state, reason=reason, **changes)

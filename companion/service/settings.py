@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from companion.northfinding.heading_carry import CarryModel
+from companion.northfinding.stage_uncertainty import StageUncertainty
 from companion.service.vehicle_state import StillnessLimits
 from companion.yaml_fields import Fields
 
@@ -28,6 +29,7 @@ class ServiceSettings:
     poll_interval_s: float
     injection_rate_hz: float
     mount_yaw_offset_deg: float
+    stage_uncertainty: StageUncertainty
     auto_align: bool
     stationary_s: float
     fresh_heading_s: float
@@ -64,6 +66,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
     aa = f.section("auto_align", {})
     still = f.section("stillness", {})
     carry = f.section("carry", {})
+    su = f.section("stage_uncertainty")
     confirm = f.section("confirm", {})
     params_file = f.raw("params_file", None)
     if params_file is not None and not isinstance(params_file, str):
@@ -81,6 +84,8 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
         poll_interval_s=f.number("poll_interval_s", 0.1, positive=True, max_value=1.0),
         injection_rate_hz=f.number("injection_rate_hz", 10.0, min_value=4.0, max_value=50.0),
         mount_yaw_offset_deg=f.number("mount_yaw_offset_deg", min_value=-180.0, max_value=180.0),
+        stage_uncertainty=StageUncertainty(su.number("backlash_residual_sd_deg", min_value=0.0), su.number("home_repeatability_sd_deg", min_value=0.0),
+                                           su.number("mount_offset_sd_deg", min_value=0.0)),
         auto_align=aa.boolean("enabled"),
         stationary_s=aa.number("stationary_s", 60.0, min_value=5.0),
         fresh_heading_s=aa.number("fresh_heading_s", 3600.0, min_value=60.0),
@@ -97,7 +102,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
         resume_tilt_tolerance_deg=rs.number("tilt_tolerance_deg", 0.2, positive=True),
         resume_yaw_tolerance_deg=rs.number("yaw_tolerance_deg", 2.0, positive=True),
     )
-    for sec in (aa, still, carry, confirm, rs):
+    for sec in (aa, still, carry, confirm, rs, su):
         sec.reject_unknown()
     f.reject_unknown()
     return settings

@@ -54,3 +54,15 @@ def test_the_sigma_grows_with_each_allan_term():
     assert carried_sigma_deg(1.0, -5.0, m) == 1.0
     with pytest.raises(ValueError):
         CarryModel(-1.0, 0.0, 0.0)
+
+
+def test_the_vehicle_sigma_adds_the_stage_parts_and_names_the_dominant_one():
+    from companion.northfinding.stage_uncertainty import StageUncertainty, sigma_parts_deg
+
+    p = sigma_parts_deg(0.3, 2048, StageUncertainty(0.09, 0.5, 0.2))
+    assert p["step_quantisation"] == pytest.approx(360 / 2048 / math.sqrt(12))
+    assert p["total"] == pytest.approx(math.sqrt(0.3**2 + p["step_quantisation"] ** 2 + 0.09**2 + 0.5**2 + 0.2**2))
+    assert p["dominant"] == "home_repeatability"
+    assert sigma_parts_deg(2.0, 2048, StageUncertainty(0.0, 0.0, 0.0))["dominant"] == "estimate"
+    with pytest.raises(ValueError):
+        StageUncertainty(float("nan"), 0.0, 0.0)
