@@ -43,8 +43,12 @@ def positions_done(root):
     return best
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
 def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
+    """The journal at the moment of the kill decides the one right outcome: cut short while dwelling (or
+    between moves) -> resumed in the same recording, every completed position byte-identical, heading
+    equal to a replay; cut short while the turntable moved -> not resumed, the yaw stage unknown, and
+    nothing injected or started until it is homed."""
     cfg = config(tmp_path)
     root = tmp_path / "runs"
     kill_after = random.Random(seed).randint(2, 30)
@@ -57,12 +61,28 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     (run_dir,) = list(root.glob("run-*"))
+    at_kill = read_journal(run_dir)
+    assert at_kill.state == "running"
     before = read_recording(run_dir).dwells()
     assert len(before) >= kill_after
+    if at_kill.moving:
+        from svc_support import serve_until
+
+        from companion.config import load_config
+        from companion.service.runner import build_service
+
+        b = build_service(load_config(cfg))
+        try:
+            serve_until(b, lambda s: False, max_s=60.0)
+            assert not b.service.stage.known and b.service.outcomes == [] and len(b.autopilot.log.vpe) == 0
+            assert read_journal(run_dir).state == "abandoned" and "turntable moved" in read_journal(run_dir).reason
+        finally:
+            b.close()
+        return
     done = subprocess.run([sys.executable, "-c", RUN, str(cfg)], capture_output=True, text=True, env=env, timeout=120)
     assert done.returncode == 0, done.stderr
     out = json.loads(done.stdout)
-    events = " ".join(out["events"])
+    assert "NF: run resumed" in " ".join(out["events"])
     rec = read_recording(run_dir)
     after = rec.dwells()
     for a, b in zip(before, after):
@@ -71,19 +91,14 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
         np.testing.assert_array_equal(a.t_s, b.t_s)
     keys = [(d.lap, d.position) for d in after]
     assert len(keys) == len(set(keys))
-    if "NF: run resumed" in events:
-        assert out["recording"] == str(run_dir)
-        assert read_journal(run_dir).state == "done" and len(after) == 34
-        assert np.all(np.diff(rec.t_s) > 0)
-        assert len(rec.restarts_after_s) == 1 and rec.restarts_after_s[0] == pytest.approx(before[-1].t_s[-1])
-        again = estimate_heading("kalman", after, rec.meta.latitude_deg, load_accel_calibration(), sensors=rec.meta.sensors,
-                                 bias_epochs_s=rec.restarts_after_s)
-        assert again.heading_deg == pytest.approx(out["heading_deg"], abs=1e-9)
-        assert again.sigma_deg == pytest.approx(out["sigma_deg"], abs=1e-9)
-    else:
-        assert "not resuming" in events and read_journal(run_dir).state == "abandoned"
-        assert "turntable moved" in read_journal(run_dir).reason or "before its first position" in read_journal(run_dir).reason
-        assert out["recording"] != str(run_dir) and len(after) == len(before)
+    assert out["recording"] == str(run_dir)
+    assert read_journal(run_dir).state == "done" and len(after) == 34
+    assert np.all(np.diff(rec.t_s) > 0)
+    assert len(rec.restarts_after_s) == 1 and rec.restarts_after_s[0] == pytest.approx(before[-1].t_s[-1])
+    again = estimate_heading("kalman", after, rec.meta.latitude_deg, load_accel_calibration(), sensors=rec.meta.sensors,
+                             bias_epochs_s=rec.restarts_after_s)
+    assert again.heading_deg == pytest.approx(out["heading_deg"], abs=1e-9)
+    assert again.sigma_deg == pytest.approx(out["sigma_deg"], abs=1e-9)
 
 
 @pytest.mark.parametrize("after_positions,delay_s", [(3, 0.0), (7, 0.013), (12, 0.031), (20, 0.057)])
