@@ -25,6 +25,10 @@ class TurntableError(NorthFinderError):
     """The turntable could not do what was asked (leveling failed, step limit reached, ...)."""
 
 
+class StageSlipped(TurntableError):
+    """A lap's closure or lap-start tilt check failed: a stage lost steps, so its position is unknown."""
+
+
 class SensorError(NorthFinderError):
     """A sensor did not answer, answered with the wrong identity, or gave an impossible reading.
 

@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from companion.exceptions import SensorError, TurntableError
+from companion.exceptions import SensorError, StageSlipped
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.dwell import Dwell
 from companion.procedure.closure import LapClosure, lap_closure
@@ -105,7 +105,7 @@ def record_laps(
     Slipped stages (accel_model given): when the schedule closes its lap (last yaw 360 deg, the paper's
     position 16) each lap's closure check (closure.py) goes to on_closure; and for every schedule the
     tilt at each lap's position 0 is compared with the last lap start at the same tilt offset. With
-    fail_on_slip a failed check ends the run with a TurntableError naming the lap."""
+    fail_on_slip a failed check ends the run with a StageSlipped (a TurntableError) naming the lap."""
     n_samples = int(round(schedule.dwell_s * imu.sample_rate_hz))
     written = 0
     failed_in_a_row = 0
@@ -143,7 +143,7 @@ def record_laps(
                                         block.accel_mps2, block.temp_c, accel_model)
                     if not check.ok and fail_on_slip:
                         turntable.release_all()
-                        raise TurntableError(f"lap {lap}: tilt at yaw 0 changed {check.tilt_change_deg:.2f} deg since the last lap with the same tilt: a roll or pitch stage slipped")
+                        raise StageSlipped(f"lap {lap}: tilt at yaw 0 changed {check.tilt_change_deg:.2f} deg since the last lap with the same tilt: a roll or pitch stage slipped")
             if closes and position == schedule.positions_per_lap - 1 and first_block is not None:
                 check = lap_closure(lap, turntable.yaw_index, turntable.yaw.steps_per_rev, first_block.accel_mps2, first_block.temp_c,
                                     block.accel_mps2, block.temp_c, accel_model)
@@ -151,7 +151,7 @@ def record_laps(
                     on_closure(check)
                 if not check.ok and fail_on_slip:
                     turntable.release_all()
-                    raise TurntableError(f"lap {lap} did not close: tilt changed {check.tilt_change_deg:.2f} deg between positions 0 and 16: a stage slipped")
+                    raise StageSlipped(f"lap {lap} did not close: tilt changed {check.tilt_change_deg:.2f} deg between positions 0 and 16: a stage slipped")
             if on_position is not None:
                 on_position(Progress(lap, position, laps, schedule.positions_per_lap))
         turntable.move_yaw_to(0.0)

@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
-from companion.exceptions import MethodInputError, NorthFinderError, RunAborted, ServiceStopping, TurntableError
+from companion.exceptions import MethodInputError, NorthFinderError, RunAborted, ServiceStopping, StageSlipped
 from companion.methods import estimate_heading
 from companion.northfinding.circular import wrap_180, wrap_360
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
@@ -52,6 +52,7 @@ from companion.service import injection
 from companion.service.guards import ChunkedImu, GuardedStepper
 from companion.service.injector import Injector
 from companion.service.stage_state import StageKeeper
+from companion.service.states import check_transition
 from companion.service.params import (
     BY_NAME,
     PARAM_INDEX,
@@ -174,6 +175,7 @@ class NorthFinderService:
         """Every state change is one structured log line (journalctl -u north-finder | grep state_change)
         and one STATUSTEXT, so a ground station behind any router sees it."""
         if state != self.state:
+            check_transition(self.state, state)
             log.info("state_change from=%s to=%s laps_done=%d progress=%d run=%s", self.state, state, self.laps_done, self.progress,
                      self._journal_out.name if self._journal_out is not None else "-")
             self.state = state
@@ -648,7 +650,7 @@ class NorthFinderService:
             self._note_actual_position()
             self.turntable.release_all()
             self._close_journal(out, "failed", str(exc))
-            if isinstance(exc, TurntableError):
+            if isinstance(exc, StageSlipped):
                 self._stage_lost(f"a stage slipped: {exc}")
             return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
         self._close_journal(out, "done", stop.last.reason if stop.last else "", moving=False)
@@ -730,6 +732,8 @@ class NorthFinderService:
         elif e.autopilot_yaw_deg is not None and self.vehicle.attitude_yaw_rad is not None and \
                 abs(wrap_180(math.degrees(self.vehicle.attitude_yaw_rad) - e.autopilot_yaw_deg)) > self.settings.resume_yaw_tolerance_deg:
             why = f"the autopilot's yaw changed by more than {self.settings.resume_yaw_tolerance_deg:g} deg"
+        if not why and not self.stage.known:
+            why = self.stage.refusal()
         if not why:
             tt = self.turntable
             tt.yaw_index, tt.roll_index, tt.pitch_index = e.yaw_index, e.roll_index, e.pitch_index
@@ -769,7 +773,8 @@ class NorthFinderService:
         self.run_alignment(cmd.StartRequest(e.laps, e.target_sigma_deg, e.method, e.time_limit_s, f"{e.source} (resumed)"), (directory, point, rec))
 
     def _failed(self, reason: str, out, result: int) -> AlignmentOutcome:
-        self.set_state("failed")
+        if self.stage.known:
+            self.set_state("failed")
         self._ack(result, self.progress)
         self.statustext(MAV_SEVERITY_ERROR, f"NF: {reason}"[:50])
         self.link.stop_tlog()

@@ -39,7 +39,10 @@ def test_slipping_roll_pitch_stages_fail_the_run_with_a_reason(tmp_path):
         after(b, 1.0, lambda now: b.ground_station.start(laps=2))
         serve_until(b, lambda s: bool(s.outcomes))
         out = b.service.outcomes[-1]
-        assert not out.ok and ("slipped" in out.reason or "leveling" in out.reason), out.reason
+        assert not out.ok and "did not close" in out.reason and "a stage slipped" in out.reason, out.reason
+        assert b.service.state == "stage_unknown" and not b.service.stage.known
+        serve_until(b, lambda s: False, max_s=2.0)
+        assert any("yaw stage position unknown" in t for _, _, t in b.ground_station.texts)
     finally:
         b.close()
 
