@@ -51,6 +51,7 @@ from companion.service import commands as cmd
 from companion.service import injection
 from companion.service.guards import ChunkedImu, GuardedStepper
 from companion.service.injector import Injector
+from companion.service.safety_gate import SafetyGate
 from companion.service.stage_state import StageKeeper
 from companion.service.states import check_transition
 from companion.service.params import (
@@ -124,10 +125,8 @@ class NorthFinderService:
         self.temp_c: float | None = None
         self.pending_start: cmd.StartRequest | None = None
         self.requester: _Requester | None = None
-        self.cancel_requested = False
         self.running = False
         self.single_alignment = False
-        self.stop_requested = ""
         self.outcomes: list[AlignmentOutcome] = []
         self.injector = Injector(settings, link, self.vehicle, self.statustext, self._confirmed)
         self.stage = StageKeeper(recordings_dir, getattr(rig, "kind", "sim"), self.statustext)
@@ -139,7 +138,6 @@ class NorthFinderService:
         self._last_alive = False
         self._heard_before = False
         self._reboot_handled = 0
-        self.remeasured = 0
         self.resumable = None
         self.journal = None
         self._journal_out = None
@@ -150,7 +148,8 @@ class NorthFinderService:
         self._last_end_s = 0.0
         self._guards = tuple(GuardedStepper(m, self._permit_motion, STEPPER_CHUNK) for m in (rig.turntable.roll, rig.turntable.pitch, rig.turntable.yaw))
         self.turntable = Turntable(*self._guards, clock, rig.turntable.release_coils_when_dwelling, settle_s=rig.turntable.settle_s)
-        self.imu = ChunkedImu(rig.imu, settings.poll_interval_s, self.poll, self._disturbed_since, clock)
+        self.gate = SafetyGate(self.vehicle, clock, settings, lambda: self.params, self.poll, lambda: self.state, self.set_state, self._event)
+        self.imu = ChunkedImu(rig.imu, settings.poll_interval_s, self.poll, self.gate.disturbed_since, clock)
 
     # ---- events and messages -------------------------------------------------------------------
     def _event(self, text: str) -> None:
@@ -304,7 +303,7 @@ class NorthFinderService:
     def _cancel(self, who: _Requester | None) -> None:
         """MAV_CMD_NORTH_FINDER_CANCEL (acked) or COMMAND_CANCEL (who None: no ack of its own)."""
         if self.running:
-            self.cancel_requested = True
+            self.gate.cancel_requested = True
             if who is not None:
                 self._ack(cmd.MAV_RESULT_ACCEPTED, who=who)
             self.statustext(MAV_SEVERITY_NOTICE, "NF: cancel requested")
@@ -462,64 +461,22 @@ class NorthFinderService:
                             ("NF_SIG", sigma), ("NF_EKF_ERR", nan if ekf_err is None else ekf_err)):
             self.link.send(self.mav.named_value_float_encode(uptime_ms, name.encode(), float(value)))
 
-    # ---- safety --------------------------------------------------------------------------------
+    # ---- safety (safety_gate.py) ---------------------------------------------------------------
     def request_stop(self, why: str) -> None:
         """From a signal handler: stop at the next safe point (never inside a stepper chunk)."""
-        self.stop_requested = why
-
-    def _check_abort(self) -> None:
-        if self.stop_requested:
-            raise ServiceStopping(f"service stopped ({self.stop_requested})")
-        if self.cancel_requested:
-            raise RunAborted("cancelled by the ground station")
-        if self.vehicle.armed and self.settings_on_disturbance == "abort":
-            raise RunAborted("vehicle armed")
+        self.gate.stop_requested = why
 
     @property
-    def settings_on_disturbance(self) -> str:
-        return "pause" if self.params.on_disturbance == 1 else "abort"
+    def stop_requested(self) -> str:
+        return self.gate.stop_requested
 
-    def _wait(self, ready: Callable[[float], bool], what: str) -> None:
-        """Poll until ready(now); abort on cancel, on arming (abort policy) or after link_loss_abort_s."""
-        started = self.clock.monotonic_s()
-        resume_state = None
-        while True:
-            self._check_abort()
-            now = self.clock.monotonic_s()
-            if ready(now):
-                if resume_state is not None:
-                    self.set_state(resume_state)
-                    self._event(f"resumed after {now - started:.0f} s ({what})")
-                return
-            if resume_state is None:
-                resume_state = self.state
-                self.set_state("paused", what)
-                self._event(f"paused: {what}")
-            if now - started > self.settings.link_loss_abort_s:
-                raise RunAborted(f"{what} for more than {self.settings.link_loss_abort_s:g} s")
-            self.clock.sleep_s(self.settings.poll_interval_s)
-            self.poll()
-
-    def _may_move(self, now: float) -> bool:
-        v = self.vehicle
-        return v.link_alive(now) and not v.armed and v.still_for_s(now) >= min(2.0, self.params.stationary_s)
+    @property
+    def remeasured(self) -> int:
+        return self.gate.remeasured
 
     def _permit_motion(self) -> None:
-        self.poll()
-        self._wait(self._may_move, "waiting for the vehicle to be disarmed, still and heard")
+        self.gate.permit_motion()
         self._before_move()
-
-    def _wait_still(self) -> None:
-        self._wait(lambda now: not self.vehicle.armed and (not self.vehicle.link_alive(now) or self.vehicle.still_for_s(now) >= 2.0),
-                   "waiting for the vehicle to be still")
-
-    def _disturbed_since(self, t_s: float) -> bool:
-        self._check_abort()
-        moved = self.vehicle.moved_since(t_s)
-        if moved:
-            self.remeasured += 1
-            self._event(f"the vehicle moved during a dwell: measuring that position again (x{self.remeasured})")
-        return moved
 
     # ---- the alignment run ---------------------------------------------------------------------
     def auto_start_due(self) -> bool:
@@ -533,7 +490,7 @@ class NorthFinderService:
         return self.vehicle.still_for_s(now) >= self.params.stationary_s and self._latitude() is not None
 
     def run_alignment(self, request: cmd.StartRequest, resume=None) -> AlignmentOutcome:
-        self.running, self.cancel_requested, self.progress, self.laps_done = True, False, 0, 0
+        self.running, self.gate.cancel_requested, self.progress, self.laps_done = True, False, 0, 0
         if resume is None:
             self.pending_start = None
         self.injector.hold(self.clock.monotonic_s())
@@ -644,7 +601,7 @@ class NorthFinderService:
             self._note_actual_position()
             self.turntable.release_all()
             self._close_journal(out, "failed", str(exc))
-            result = cmd.MAV_RESULT_CANCELLED if self.cancel_requested else cmd.MAV_RESULT_FAILED
+            result = cmd.MAV_RESULT_CANCELLED if self.gate.cancel_requested else cmd.MAV_RESULT_FAILED
             return self._failed(f"aborted: {exc}", out, result)
         except NorthFinderError as exc:
             self._note_actual_position()
@@ -804,7 +761,7 @@ class NorthFinderService:
         t0 = self.clock.monotonic_s()
         while True:
             self.poll()
-            if self.resumable is not None and self._may_move(self.clock.monotonic_s()):
+            if self.resumable is not None and self.gate.may_move(self.clock.monotonic_s()):
                 self._try_resume()
             elif self.pending_start is not None:
                 self.run_alignment(self.pending_start)
@@ -849,7 +806,7 @@ class _StateImu:
         self.sample_rate_hz = imu.sample_rate_hz
 
     def acquire(self, n_samples: int):
-        self._service._wait_still()
+        self._service.gate.wait_still()
         if n_samples == self._dwell_samples:
             if self._service.state == "leveling":
                 self._service.set_state("acquiring")
