@@ -54,15 +54,8 @@ from companion.service.injector import Injector
 from companion.service.safety_gate import SafetyGate
 from companion.service.stage_state import StageKeeper
 from companion.service.states import check_transition
-from companion.service.params import (
-    BY_NAME,
-    PARAM_INDEX,
-    PARAMS,
-    ServiceParams,
-    param_value,
-    save_params,
-    with_param,
-)
+from companion.service.param_server import ParamServer
+from companion.service.params import ServiceParams
 from companion.service.settings import ServiceSettings
 from companion.service.vehicle_state import VehicleState
 
@@ -109,7 +102,8 @@ class NorthFinderService:
                  recordings_dir: Path, pollers: tuple[Callable[[float], None], ...] = (), on_event: Callable[[str], None] | None = None,
                  observers: tuple[Callable[[object], None], ...] = ()):
         """observers: called with every message received (the simulated rig's SITL truth)."""
-        self.config, self.settings, self.params = config, settings, params
+        self.config, self.settings = config, settings
+        self.param_server = ParamServer(params, settings.params_file, link, self.statustext, lambda: self.running)
         self.link, self.clock, self.rig, self.accel_model = link, clock, rig, accel_model
         self.recordings_dir = Path(recordings_dir)
         self.pollers = pollers
@@ -363,51 +357,18 @@ class NorthFinderService:
             return lat
         return self.vehicle.origin_latitude_deg
 
-    # ---- parameters ----------------------------------------------------------------------------
-    def _param_msg(self, index: int):
-        spec = PARAMS[index]
-        return self.mav.param_value_encode(spec.name.encode(), param_value(self.params, spec), spec.kind, len(PARAMS), index)
+    # ---- parameters (param_server.py) ----------------------------------------------------------
+    @property
+    def params(self) -> ServiceParams:
+        return self.param_server.params
+
+    @params.setter
+    def params(self, value: ServiceParams) -> None:
+        self.param_server.params = value
 
     def _on_param(self, msg) -> None:
-        if self.vehicle.sysid is None or not self._for_us(msg):
-            return
-        t = msg.get_type()
-        if t == "PARAM_REQUEST_LIST":
-            for i in range(len(PARAMS)):
-                self.link.send(self._param_msg(i))
-            return
-        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
-        name = name.rstrip("\x00")
-        if t == "PARAM_REQUEST_READ":
-            index = msg.param_index if 0 <= msg.param_index < len(PARAMS) else PARAM_INDEX.get(name)
-            if index is not None:
-                self.link.send(self._param_msg(index))
-            return
-        if not self._allowed(msg):
-            self.statustext(MAV_SEVERITY_WARNING, f"NF: PARAM_SET from system {msg.get_srcSystem()} refused")
-            return
-        if name not in BY_NAME:
-            self.statustext(MAV_SEVERITY_WARNING, f"NF: unknown parameter {name[:16]}")
-            return
-        index = PARAM_INDEX[name]
-        try:
-            new = with_param(self.params, name, float(msg.param_value))
-        except ValueError as exc:
-            self.statustext(MAV_SEVERITY_ERROR, f"NF: {exc}"[:50])
-            self.link.send(self._param_msg(index))
-            return
-        if self.running and name in ("NF_MOUNT_YAW", "NF_LAT"):
-            self.statustext(MAV_SEVERITY_WARNING, f"NF: {name} cannot change during a run")
-            self.link.send(self._param_msg(index))
-            return
-        self.params = new
-        if self.settings.params_file is not None:
-            try:
-                save_params(self.settings.params_file, self.params)
-            except NorthFinderError as exc:
-                self.statustext(MAV_SEVERITY_ERROR, "NF: parameters not saved")
-                log.error("%s", exc)
-        self.link.send(self._param_msg(index))
+        if self.vehicle.sysid is not None and self._for_us(msg):
+            self.param_server.handle(msg, self._allowed(msg))
 
     # ---- periodic output -----------------------------------------------------------------------
     def _periodic(self, now: float) -> None:

@@ -1,0 +1,64 @@
+"""The PARAM protocol on our component: list, read and set the NF_* parameters (params.py), each value
+checked, NF_MOUNT_YAW and NF_LAT frozen during a run, every accepted set persisted atomically."""
+
+import logging
+from typing import Callable
+
+from companion.exceptions import NorthFinderError
+from companion.service.params import BY_NAME, PARAM_INDEX, PARAMS, ServiceParams, param_value, save_params, with_param
+
+log = logging.getLogger(__name__)
+FROZEN_DURING_A_RUN = ("NF_MOUNT_YAW", "NF_LAT")
+
+
+class ParamServer:
+    def __init__(self, params: ServiceParams, params_file, link, say: Callable[[int, str], None], running: Callable[[], bool]):
+        self.params = params
+        self.params_file = params_file
+        self.link = link
+        self.say = say
+        self._running = running
+
+    def _value_msg(self, index: int):
+        spec = PARAMS[index]
+        return self.link.mav.param_value_encode(spec.name.encode(), param_value(self.params, spec), spec.kind, len(PARAMS), index)
+
+    def handle(self, msg, allowed: bool) -> None:
+        """A PARAM_REQUEST_LIST / _READ / PARAM_SET addressed to us; allowed: from an allowed system."""
+        t = msg.get_type()
+        if t == "PARAM_REQUEST_LIST":
+            for i in range(len(PARAMS)):
+                self.link.send(self._value_msg(i))
+            return
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+        name = name.rstrip("\x00")
+        if t == "PARAM_REQUEST_READ":
+            index = msg.param_index if 0 <= msg.param_index < len(PARAMS) else PARAM_INDEX.get(name)
+            if index is not None:
+                self.link.send(self._value_msg(index))
+            return
+        if not allowed:
+            self.say(4, f"NF: PARAM_SET from system {msg.get_srcSystem()} refused")
+            return
+        if name not in BY_NAME:
+            self.say(4, f"NF: unknown parameter {name[:16]}")
+            return
+        index = PARAM_INDEX[name]
+        try:
+            new = with_param(self.params, name, float(msg.param_value))
+        except ValueError as exc:
+            self.say(3, f"NF: {exc}"[:50])
+            self.link.send(self._value_msg(index))
+            return
+        if self._running() and name in FROZEN_DURING_A_RUN:
+            self.say(4, f"NF: {name} cannot change during a run")
+            self.link.send(self._value_msg(index))
+            return
+        self.params = new
+        if self.params_file is not None:
+            try:
+                save_params(self.params_file, self.params)
+            except NorthFinderError as exc:
+                self.say(3, "NF: parameters not saved")
+                log.error("%s", exc)
+        self.link.send(self._value_msg(index))
