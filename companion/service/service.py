@@ -55,6 +55,7 @@ from companion.service.safety_gate import SafetyGate
 from companion.service.stage_state import StageKeeper
 from companion.service.states import check_transition
 from companion.service.param_server import ParamServer
+from companion.service.run_journal import RunJournal
 from companion.service.params import ServiceParams
 from companion.service.settings import ServiceSettings
 from companion.service.vehicle_state import VehicleState
@@ -133,9 +134,7 @@ class NorthFinderService:
         self._heard_before = False
         self._reboot_handled = 0
         self.resumable = None
-        self.journal = None
-        self._journal_out = None
-        self._new_journal = None
+        self.run_journal: RunJournal | None = None
         self._progress_of_run = None
         self._autopilot_found = False
         self.autopilot_param_problems: dict[str, float] = {}
@@ -170,7 +169,7 @@ class NorthFinderService:
         if state != self.state:
             check_transition(self.state, state)
             log.info("state_change from=%s to=%s laps_done=%d progress=%d run=%s", self.state, state, self.laps_done, self.progress,
-                     self._journal_out.name if self._journal_out is not None else "-")
+                     self.run_journal.directory.name if self.run_journal is not None else "-")
             self.state = state
             severity = MAV_SEVERITY_WARNING if state in ("paused", "failed") else MAV_SEVERITY_INFO
             self.statustext(severity, f"NF: {state}" + (f": {why}" if why else ""))
@@ -478,7 +477,7 @@ class NorthFinderService:
             return self._failed(f"method paper needs the paper schedule, config has {schedule.name}", None, cmd.MAV_RESULT_DENIED)
         collector = DwellCollector()
         if resume is not None:
-            out, point, earlier = resume
+            out, point, earlier, resumed_entry = resume
             self.link.start_tlog(out / TLOG_FILE)
             collector.dwells.extend(earlier.dwells())
             self.statustext(MAV_SEVERITY_NOTICE, f"NF: run resumed at lap {point.lap} position {point.position}")
@@ -489,10 +488,6 @@ class NorthFinderService:
             point = None
             self.statustext(MAV_SEVERITY_NOTICE, f"NF: alignment started ({method}, {request.source})")
         run_start_s = self.clock.monotonic_s()
-        base_acquisition_s = self.journal.acquisition_s if resume is not None else 0.0
-        self._journal_out = out
-        if resume is None:
-            self.journal = None
 
         def new_journal():
             tt = self.turntable
@@ -503,7 +498,8 @@ class NorthFinderService:
                 level_roll_index=tt.roll_index, level_pitch_index=tt.pitch_index, last_tilt_deg=None, autopilot_yaw_deg=None,
                 last_t_s=0.0, acquisition_s=0.0, updated_wall_s=time.time())
 
-        self._new_journal = new_journal
+        self.run_journal = RunJournal(out, new_journal, resumed_entry if resume is not None else None)
+        base_acquisition_s = self.run_journal.acquisition_s
 
         def after_position(lap, position, block):
             tt = self.turntable
@@ -511,7 +507,7 @@ class NorthFinderService:
             nxt = (lap, position + 1) if position + 1 < schedule.positions_per_lap else (lap + 1, 0)
             roll, pitch, _ = tilt_deg(block.accel_mps2, block.temp_c, self.accel_model)
             ap_yaw = None if self.vehicle.attitude_yaw_rad is None else math.degrees(self.vehicle.attitude_yaw_rad) % 360.0
-            self._journal_write(next_lap=nxt[0], next_position=nxt[1], positions_done=len(collector.dwells), yaw_index=tt.yaw_index,
+            self.run_journal.write(next_lap=nxt[0], next_position=nxt[1], positions_done=len(collector.dwells), yaw_index=tt.yaw_index,
                                 roll_index=tt.roll_index, pitch_index=tt.pitch_index, level_roll_index=tt.roll_index - off[0],
                                 level_pitch_index=tt.pitch_index - off[1], last_tilt_deg=(roll, pitch), autopilot_yaw_deg=ap_yaw,
                                 last_t_s=float(collector.dwells[-1].t_s[-1]),
@@ -554,24 +550,24 @@ class NorthFinderService:
             self._note_actual_position()
             self.turntable.release_all()
             tt = self.turntable
-            self._close_journal(out, "stopped", str(exc), moving=False, yaw_index=tt.yaw_index, roll_index=tt.roll_index,
+            self._close_journal("stopped", str(exc), moving=False, yaw_index=tt.yaw_index, roll_index=tt.roll_index,
                                 pitch_index=tt.pitch_index)
             self.statustext(MAV_SEVERITY_WARNING, "NF: service stopped during a run; it resumes")
             return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
         except RunAborted as exc:
             self._note_actual_position()
             self.turntable.release_all()
-            self._close_journal(out, "failed", str(exc))
+            self._close_journal("failed", str(exc))
             result = cmd.MAV_RESULT_CANCELLED if self.gate.cancel_requested else cmd.MAV_RESULT_FAILED
             return self._failed(f"aborted: {exc}", out, result)
         except NorthFinderError as exc:
             self._note_actual_position()
             self.turntable.release_all()
-            self._close_journal(out, "failed", str(exc))
+            self._close_journal("failed", str(exc))
             if isinstance(exc, StageSlipped):
                 self._stage_lost(f"a stage slipped: {exc}")
             return self._failed(str(exc), out, cmd.MAV_RESULT_FAILED)
-        self._close_journal(out, "done", stop.last.reason if stop.last else "", moving=False)
+        self._close_journal("done", stop.last.reason if stop.last else "", moving=False)
         self.tilt_deg = (run.leveling.roll_deg, run.leveling.pitch_deg)
         try:
             recorded = read_recording(out)
@@ -596,9 +592,9 @@ class NorthFinderService:
         return AlignmentOutcome(True, vehicle_heading, sigma, result, stop.last.reason if stop.last else "", out, truth_heading_deg=truth,
                                 sigma_parts_deg=parts)
 
-    def _close_journal(self, out, state: str, reason: str, **changes) -> None:
-        self._journal_write(state=state, reason=reason, **changes)
-        self._journal_out = None
+    def _close_journal(self, state: str, reason: str, **changes) -> None:
+        self.run_journal.close(state, reason, **changes)
+        self.run_journal = None
 
     def _update_progress(self) -> None:
         """The run's progress from the stop rule's expected time (procedure/stop_rule.py RunProgress)."""
@@ -609,22 +605,13 @@ class NorthFinderService:
         sigma = stop.last.sigma_deg if stop.last is not None else None
         self.progress = progress.update(elapsed, len(collector.dwells) * dwell_s, len(collector.dwells), sigma)
 
-    def _journal_write(self, **changes) -> None:
-        if self.journal is not None and self._journal_out is not None:
-            self.journal = update_journal(self._journal_out, self.journal, **changes)
-
     def _at_dwell_start(self) -> None:
-        """Before each dwell: the turntable is still and where its indices say (the journal's resumable point)."""
-        if self._journal_out is None:
-            return
-        if self.journal is None:
-            self.journal = self._new_journal()
-        tt = self.turntable
-        self._journal_write(yaw_index=tt.yaw_index, roll_index=tt.roll_index, pitch_index=tt.pitch_index, moving=False)
+        if self.run_journal is not None:
+            self.run_journal.at_dwell_start(self.turntable)
 
     def _before_move(self) -> None:
-        if self.journal is not None and self._journal_out is not None and not self.journal.moving:
-            self._journal_write(moving=True)
+        if self.run_journal is not None:
+            self.run_journal.before_move()
 
     # ---- resuming a run cut short --------------------------------------------------------------
     def offer_resume(self, directory: Path, entry: JournalEntry) -> None:
@@ -683,12 +670,12 @@ class NorthFinderService:
             last_t = float(last.t_s[-1])
         else:
             nxt, last_t = (0, 0), 0.0
-        self.journal = replace(e, next_lap=nxt[0], next_position=nxt[1], last_t_s=last_t)
+        resumed_entry = replace(e, next_lap=nxt[0], next_position=nxt[1], last_t_s=last_t)
         point = ResumePoint(nxt[0], nxt[1], (e.level_roll_index, e.level_pitch_index), last_t, gap,
                             LevelingResult(e.last_tilt_deg[0], e.last_tilt_deg[1], 0, 0, 0))
         self._event(f"resuming {directory.name} after {gap:.1f} s at lap {nxt[0]} position {nxt[1]}")
         self.requester = None
-        self.run_alignment(cmd.StartRequest(e.laps, e.target_sigma_deg, e.method, e.time_limit_s, f"{e.source} (resumed)"), (directory, point, rec))
+        self.run_alignment(cmd.StartRequest(e.laps, e.target_sigma_deg, e.method, e.time_limit_s, f"{e.source} (resumed)"), (directory, point, rec, resumed_entry))
 
     def _failed(self, reason: str, out, result: int) -> AlignmentOutcome:
         if self.stage.known:
