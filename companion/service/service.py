@@ -124,7 +124,7 @@ class NorthFinderService:
         self.single_alignment = False
         self.outcomes: list[AlignmentOutcome] = []
         self.injector = Injector(settings, link, self.vehicle, self.statustext, self._confirmed)
-        self.stage = StageKeeper(recordings_dir, getattr(rig, "kind", "sim"), self.statustext)
+        self.stage = StageKeeper(recordings_dir, rig.kind, self.statustext)
         if not self.stage.known:
             self.state = "stage_unknown"
         self._next_heartbeat_s = self.started_s
@@ -245,6 +245,7 @@ class NorthFinderService:
         if self.vehicle.sysid is None or not self._for_us(msg):
             return
         who = _Requester(msg.get_srcSystem(), msg.get_srcComponent(), msg.command)
+        params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
         if not self._allowed(msg):
             self._ack(cmd.MAV_RESULT_DENIED, who=who)
             self.statustext(MAV_SEVERITY_WARNING, f"NF: command from system {who.system} refused (not allowed)")
@@ -253,7 +254,7 @@ class NorthFinderService:
             self._cancel(who)
             return
         if msg.command == self.mav_cmds[2]:
-            self._on_homed(who, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7))
+            self._on_homed(who, params)
             return
         if msg.command != self.mav_cmd_start:
             self._ack(cmd.MAV_RESULT_UNSUPPORTED, who=who)
@@ -266,7 +267,7 @@ class NorthFinderService:
             self._ack(cmd.MAV_RESULT_DENIED, who=who)
             self.statustext(MAV_SEVERITY_WARNING, "NF: started with --once; start refused")
             return
-        parsed = cmd.parse_start((msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7), f"system {who.system}")
+        parsed = cmd.parse_start(params, f"system {who.system}")
         if isinstance(parsed, cmd.Rejection):
             self._ack(parsed.result, who=who)
             self.statustext(MAV_SEVERITY_ERROR, f"NF: {parsed.reason}"[:50])
@@ -324,9 +325,7 @@ class NorthFinderService:
         tt = self.turntable
         tt.yaw_index, tt.yaw_approached = 0, False
         self._guards[2].position_steps = 0
-        operator_homes = getattr(self.rig, "operator_homes", None)
-        if operator_homes is not None:
-            operator_homes()
+        self.rig.operator_homes()
         self.stage.homed(f"operator confirmation from system {who.system}")
         self._ack(cmd.MAV_RESULT_ACCEPTED, who=who)
         if self.state == "stage_unknown":
@@ -571,17 +570,18 @@ class NorthFinderService:
         self.tilt_deg = (run.leveling.roll_deg, run.leveling.pitch_deg)
         try:
             recorded = read_recording(out)
-            result = estimate_heading(method, recorded.dwells(), latitude, self.accel_model, self.config.pipeline, sensors=recorded.meta.sensors,
+            dwells = recorded.dwells()
+            result = estimate_heading(method, dwells, latitude, self.accel_model, self.config.pipeline, sensors=recorded.meta.sensors,
                                       bias_epochs_s=recorded.restarts_after_s)
         except MethodInputError as exc:
             return self._failed(f"no estimate: {exc}", out, cmd.MAV_RESULT_FAILED)
         if result.sigma_deg is None or not math.isfinite(result.heading_deg):
             return self._failed("the method gave no heading with a sigma", out, cmd.MAV_RESULT_FAILED)
         vehicle_heading = wrap_360(result.heading_deg - p.mount_yaw_deg)
-        level_laps = {d.lap for d in recorded.dwells() if schedule.tilt_steps_for_lap(d.lap) == (0, 0)}
+        level_laps = {d.lap for d in dwells if schedule.tilt_steps_for_lap(d.lap) == (0, 0)}
         parts = sigma_parts_deg(result.sigma_deg, self.turntable.yaw.steps_per_rev, self.settings.stage_uncertainty)
         sigma = parts["total"]
-        self.injector.new_heading(vehicle_heading, sigma, vertical_rate_offset(recorded.dwells(), level_laps), self.clock.monotonic_s())
+        self.injector.new_heading(vehicle_heading, sigma, vertical_rate_offset(dwells, level_laps), self.clock.monotonic_s())
         self.set_state("injecting" if p.inject else "idle")
         self.progress = 100
         self._ack(cmd.MAV_RESULT_ACCEPTED, 100, int(round(vehicle_heading * 100)))
