@@ -60,7 +60,7 @@ def service_config(out_dir: Path, hours: float) -> Path:
     """The shipped sim.yaml with a time limit of `hours` and a target sigma the run cannot reach."""
     import yaml
 
-    from companion.shipped import shipped_config_dir
+    from companion.domain.shipped import shipped_config_dir
 
     d = yaml.safe_load((shipped_config_dir() / "sim.yaml").read_text())
     d["procedure"].update(target_sigma_deg=0.001, time_limit_s=3600.0 * hours, laps=500)
@@ -92,7 +92,7 @@ def main() -> None:
             for cfg, hours in zip(configs, args.service_hours):
                 shutil.rmtree(args.make / f"service-{hours:g}h-runs", ignore_errors=True)
                 out = args.make / f"{cfg.stem}-result.json"
-                argv = [sys.executable, "-c", "import sys; from companion.cli import main; sys.exit(main(sys.argv[1:]))",
+                argv = [sys.executable, "-c", "import sys; from companion.app.cli import main; sys.exit(main(sys.argv[1:]))",
                         "run", "--config", str(cfg), "--json"]
                 with open(out, "w") as f:
                     t0 = time.perf_counter()

@@ -14,16 +14,16 @@ import time
 
 import numpy as np
 
-from companion.calibration_file import load_accel_calibration
-from companion.northfinding.dwell import Dwell
+from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.dwell import Dwell
 from companion.northfinding.position_pipeline import (
     PaperPipelineParams,
     position_means,
     position_means_batch,
 )
 from companion.northfinding.robust_kalman import Q_GYRO_RATE, robust_kalman_filter
-from sim.scenario import SimScenario
-from sim.world import SimWorld
+from companion.sim.scenario import SimScenario
+from companion.sim.world import SimWorld
 
 
 def main() -> None:

@@ -19,8 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from companion.recording.reader import open_recording
-from companion.recording.schema import SAMPLES_FILE
+from companion.storage.recording.reader import open_recording
+from companion.storage.recording.schema import SAMPLES_FILE
 
 
 def time_ours(directory: Path) -> float:
@@ -41,7 +41,7 @@ def time_pandas(path: Path) -> float:
 
 def time_baseline(code: Path, directory: Path) -> float:
     """Seconds for `read_recording(directory)` of the checkout at `code`, timed inside a child process."""
-    prog = ("import sys, time; from companion.recording.reader import read_recording; t0 = time.perf_counter(); "
+    prog = ("import sys, time; from companion.storage.recording.reader import read_recording; t0 = time.perf_counter(); "
             "read_recording(sys.argv[1]); print(time.perf_counter() - t0)")
     env = {**os.environ, "PYTHONPATH": str(code.resolve())}
     return float(subprocess.run([sys.executable, "-c", prog, str(directory)], env=env, check=True, capture_output=True, text=True).stdout)

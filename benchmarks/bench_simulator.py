@@ -11,9 +11,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from companion.recording import read_recording
-from sim.rig import simulate_recording
-from sim.scenario import SimScenario
+from companion.storage.recording import read_recording
+from companion.sim.rig import simulate_recording
+from companion.sim.scenario import SimScenario
 
 
 def main() -> None:

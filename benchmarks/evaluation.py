@@ -19,20 +19,20 @@ from pathlib import Path
 
 import numpy as np
 
-from companion.analysis import AnalysisSettings, analyze
-from companion.calibration_file import load_accel_calibration
+from companion.app.analysis import AnalysisSettings, analyze
+from companion.storage.calibration_file import load_accel_calibration
 from companion.northfinding.cramer_rao import white_noise_bound_deg
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.lap_subsets import monte_carlo_curve
 from companion.northfinding.paper_bootstrap import first_k_below
-from companion.plots import _pyplot, _save
-from companion.progress import Progress
+from companion.app.plots import _pyplot, _save
+from companion.app.progress import Progress
 from companion.northfinding.position_pipeline import PaperPipelineParams
-from companion.recording.summaries import summarise_recording
-from sim.monte_carlo import MonteCarloSpec, monte_carlo_paper
-from sim.noise_profile import load_noise_profile
-from sim.rig import simulate_recording
-from sim.scenario import SimScenario
+from companion.storage.recording.summaries import summarise_recording
+from companion.sim.monte_carlo import MonteCarloSpec, monte_carlo_paper
+from companion.sim.noise_profile import load_noise_profile
+from companion.sim.rig import simulate_recording
+from companion.sim.scenario import SimScenario
 
 PROFILES = ("paper-mpu9250", "datasheet-mpu9250", "tactical-mems")
 LAT, HEADING = 35.26, 101.25

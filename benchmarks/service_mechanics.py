@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from companion.config import load_config
+from companion.app.config import load_config
 from companion.northfinding.circular import wrap_180
-from companion.service.runner import build_service
-from companion.shipped import shipped_config_dir
+from companion.app.runner import build_service
+from companion.domain.shipped import shipped_config_dir
 
 
 def one_run(args) -> tuple[float, float]:

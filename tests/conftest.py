@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from companion.procedure.schedule import paper_schedule
-from sim.rig import simulate_recording
-from sim.scenario import SimScenario
+from companion.sim.rig import simulate_recording
+from companion.sim.scenario import SimScenario
 
 DATA = Path(__file__).resolve().parent / "data"
 GOLDEN = DATA / "golden-recording"

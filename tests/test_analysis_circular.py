@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-import companion.plots
-from companion.cli import main
+import companion.app.plots
+from companion.app.cli import main
 from companion.northfinding.lap_subsets import rms_interval
 from companion.northfinding.paper_bootstrap import t_test_region
 
@@ -36,13 +36,13 @@ def noisy(tmp_path_factory):
 
 def test_analyze_of_a_noisy_recording_keeps_intervals_and_plots_within_the_circle(noisy, tmp_path, capsys, monkeypatch):
     limits = {}
-    real = companion.plots._save
+    real = companion.app.plots._save
 
     def record(fig, path):
         limits[path.name.split(".")[1]] = [(ax.get_xlim(), ax.get_ylim()) for ax in fig.axes]
         return real(fig, path)
 
-    monkeypatch.setattr(companion.plots, "_save", record)
+    monkeypatch.setattr(companion.app.plots, "_save", record)
     assert main(["analyze", str(noisy), "--out", str(tmp_path / "r")]) == 0
     s = json.loads((tmp_path / "r" / "summary.json").read_text())
     region = s["t_test_region_deg"]

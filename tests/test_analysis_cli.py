@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from companion.cli import main
+from companion.app.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 import json
 
-from companion.cli import main
+from companion.app.cli import main
 
 
 def test_simulate_then_replay_json(tmp_path, capsys):
@@ -66,7 +66,7 @@ def test_run_inject_for_refuses_a_negative_time(tmp_path, capsys):
 def test_long_commands_draw_progress_only_on_a_terminal(capsys, monkeypatch, tmp_path):
     from tests_support import GOLDEN
 
-    import companion.progress
+    import companion.app.progress
 
     assert main(["replay", str(GOLDEN)]) == 0 and "\r" not in capsys.readouterr().err
 
@@ -84,7 +84,7 @@ def test_long_commands_draw_progress_only_on_a_terminal(capsys, monkeypatch, tmp
             pass
 
     term = Terminal()
-    monkeypatch.setattr(companion.progress.sys, "stderr", term)
+    monkeypatch.setattr(companion.app.progress.sys, "stderr", term)
     assert main(["allan", str(GOLDEN), "--no-plots", "--json"]) == 0
     assert term.text == ""
     assert main(["allan", str(GOLDEN), "--no-plots"]) == 0

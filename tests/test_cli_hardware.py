@@ -4,9 +4,9 @@ import json
 
 import yaml
 
-from companion.calibration_file import load_accel_calibration
-from companion.cli import main
-from companion.shipped import shipped_config_dir
+from companion.storage.calibration_file import load_accel_calibration
+from companion.app.cli import main
+from companion.domain.shipped import shipped_config_dir
 
 
 def emulated_config(tmp_path, **procedure):
@@ -62,7 +62,7 @@ def test_run_through_the_drivers(tmp_path, capsys):
 
 
 def test_a_corrupt_calibration_is_named_and_the_previous_good_one_used(tmp_path, caplog):
-    from companion.calibration_file import save_accel_calibration
+    from companion.storage.calibration_file import save_accel_calibration
 
     out = tmp_path / "accel.yaml"
     truth = load_accel_calibration()

@@ -4,13 +4,13 @@ exit status 2, and nothing written (issue 14). The latitude rule is one rule eve
 import pytest
 import yaml
 
-from companion.cli import main
-from companion.config import load_config
-from companion.exceptions import ConfigError, RecordingFormatError
+from companion.app.cli import main
+from companion.app.config import load_config
+from companion.domain.exceptions import ConfigError, RecordingFormatError
 from companion.northfinding.earth_rate import MAX_ABS_LATITUDE_DEG, horizontal_earth_rate_dps, latitude_problem
-from companion.recording.reader import read_recording
+from companion.storage.recording.reader import read_recording
 from companion.service.params import PARAMS
-from companion.shipped import shipped_config_dir
+from companion.domain.shipped import shipped_config_dir
 
 SIM = ["simulate", "--profile", "ideal", "--laps", "1", "--heading", "10", "--seed", "1", "--dwell", "2", "--sample-rate", "10"]
 POLE = "90 deg is beyond +-89 deg: the horizontal Earth rate (Omega cos L) vanishes near the poles, so no heading can be found there"

@@ -1,9 +1,9 @@
 import pytest
 import yaml
 
-from companion.config import default_config_path, load_config
-from companion.exceptions import ConfigError
-from sim.noise_profile import available_profiles, load_noise_profile
+from companion.app.config import default_config_path, load_config
+from companion.domain.exceptions import ConfigError
+from companion.sim.noise_profile import available_profiles, load_noise_profile
 
 
 def _write(tmp_path, mutate):
@@ -86,8 +86,8 @@ def test_ordered_schedule_needs_its_noise_figures(tmp_path):
 
 
 def test_shipped_pi_and_emulated_configs_load():
-    from companion.config import load_config
-    from companion.shipped import shipped_config_dir
+    from companion.app.config import load_config
+    from companion.domain.shipped import shipped_config_dir
 
     pi = load_config(shipped_config_dir() / "pi.yaml")
     assert pi.hardware == "pi" and pi.simulation is None and pi.rig.yaw.steps_per_rev == 2048
@@ -99,9 +99,9 @@ def test_pi_hardware_needs_its_section(tmp_path):
     import pytest
     import yaml
 
-    from companion.config import load_config
-    from companion.exceptions import ConfigError
-    from companion.shipped import shipped_config_dir
+    from companion.app.config import load_config
+    from companion.domain.exceptions import ConfigError
+    from companion.domain.shipped import shipped_config_dir
 
     d = yaml.safe_load((shipped_config_dir() / "pi.yaml").read_text())
     del d["pi"]
@@ -115,8 +115,8 @@ def test_the_shipped_home_switch_examples_load(tmp_path):
     """The commented examples in pi.yaml and sim.yaml are valid config (they cannot rot)."""
     import re
 
-    from companion.config import load_config
-    from companion.shipped import shipped_config_dir
+    from companion.app.config import load_config
+    from companion.domain.shipped import shipped_config_dir
 
     pi = (shipped_config_dir() / "pi.yaml").read_text()
     example = re.search(r"^    # (yaw: \{.*home_switch.*\})$", pi, re.M).group(1)
@@ -136,9 +136,9 @@ def test_a_home_switch_on_a_bus_pin_or_a_motor_line_is_refused(tmp_path):
     import pytest
     import yaml
 
-    from companion.config import load_config
-    from companion.exceptions import ConfigError
-    from companion.shipped import shipped_config_dir
+    from companion.app.config import load_config
+    from companion.domain.exceptions import ConfigError
+    from companion.domain.shipped import shipped_config_dir
 
     for line, message in ((2, "I2C1/SPI0 pins"), (5, "share a GPIO line")):
         d = yaml.safe_load((shipped_config_dir() / "pi.yaml").read_text())

@@ -9,9 +9,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from companion.config import load_config
-from companion.exceptions import ConfigError
-from companion.shipped import shipped_config_dir
+from companion.app.config import load_config
+from companion.domain.exceptions import ConfigError
+from companion.domain.shipped import shipped_config_dir
 
 EXAMPLES = int(os.environ.get("NF_FUZZ_EXAMPLES", "150"))
 BASES = {name: yaml.safe_load((shipped_config_dir() / name).read_text()) for name in ("sim.yaml", "emulated.yaml", "pi.yaml", "sim-sitl.yaml")}

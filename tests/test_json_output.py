@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-import companion.analysis
-from companion.cli import main
-from companion.json_output import json_text
+import companion.app.analysis
+from companion.app.cli import main
+from companion.app.json_output import json_text
 
 
 def strict_json(text: str):
@@ -39,7 +39,7 @@ def recording(tmp_path_factory):
 
 
 def test_analyze_json_and_summary_json_stay_valid_when_a_figure_is_not_finite(recording, tmp_path, capsys, monkeypatch):
-    real = companion.analysis.analyze
+    real = companion.app.analysis.analyze
 
     def with_holes(*args, **kwargs):
         summary = real(*args, **kwargs)
@@ -47,7 +47,7 @@ def test_analyze_json_and_summary_json_stay_valid_when_a_figure_is_not_finite(re
         summary["cramer_rao_deg"]["one_axis_gx"][0] = math.inf
         return summary
 
-    monkeypatch.setattr(companion.analysis, "analyze", with_holes)
+    monkeypatch.setattr(companion.app.analysis, "analyze", with_holes)
     capsys.readouterr()
     assert main(["analyze", str(recording), "--json", "--no-plots", "--max-laps", "2", "--out", str(tmp_path / "r")]) == 0
     for text in (capsys.readouterr().out, (tmp_path / "r" / "summary.json").read_text()):

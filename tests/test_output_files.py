@@ -9,11 +9,11 @@ import stat
 
 import pytest
 
-import companion.plots
-from companion.cli import main
-from companion.output_files import PARTIAL_SUFFIX, check_writable_directory, staged_directory
-from companion.exceptions import OutputError
-from companion.recording.writer import RecordingWriter
+import companion.app.plots
+from companion.app.cli import main
+from companion.storage.output_files import PARTIAL_SUFFIX, check_writable_directory, staged_directory
+from companion.domain.exceptions import OutputError
+from companion.storage.recording.writer import RecordingWriter
 
 SIM = ["simulate", "--profile", "tactical-mems", "--laps", "1", "--heading", "10", "--seed", "1", "--dwell", "4", "--sample-rate", "10"]
 
@@ -53,14 +53,14 @@ def _no_space(path):
 
 def _disk_full_at_plot(monkeypatch, name_part: str) -> None:
     """The disk fills up when the plot whose name contains name_part is saved ('' for the first)."""
-    real = companion.plots._save
+    real = companion.app.plots._save
 
     def save(fig, path):
         if name_part in path.name:
             raise _no_space(path)
         return real(fig, path)
 
-    monkeypatch.setattr(companion.plots, "_save", save)
+    monkeypatch.setattr(companion.app.plots, "_save", save)
 
 
 def test_simulate_into_a_path_under_a_file_or_proc_is_one_line(tmp_path, capsys):

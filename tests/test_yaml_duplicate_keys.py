@@ -5,13 +5,13 @@ import shutil
 
 import pytest
 
-from companion.calibration_file import load_accel_calibration
-from companion.config import load_config
-from companion.exceptions import ConfigError, RecordingFormatError
-from companion.recording.reader import read_recording
+from companion.storage.calibration_file import load_accel_calibration
+from companion.app.config import load_config
+from companion.domain.exceptions import ConfigError, RecordingFormatError
+from companion.storage.recording.reader import read_recording
 from companion.service.params import ServiceParams, load_params_overlay
-from companion.shipped import shipped_config_dir
-from companion.yaml_fields import load_yaml_mapping
+from companion.domain.shipped import shipped_config_dir
+from companion.domain.yaml_fields import load_yaml_mapping
 from tests_support import GOLDEN
 
 

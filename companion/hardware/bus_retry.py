@@ -6,8 +6,8 @@ position; a device that keeps failing must, with a message naming the transfer.
 
 from typing import Callable, TypeVar
 
-from companion.exceptions import SensorIOError
-from companion.procedure.ports import Clock
+from companion.domain.exceptions import SensorIOError
+from companion.domain.ports import Clock
 
 T = TypeVar("T")
 

@@ -18,7 +18,7 @@ gyro dwells (an energised 28BYJ-48 draws about 240 mA at 5 V and warms the rig).
 
 from dataclasses import dataclass
 
-from companion.procedure.ports import Clock
+from companion.domain.ports import Clock
 
 FULL_STEP = ((1, 1, 0, 0), (0, 1, 1, 0), (0, 0, 1, 1), (1, 0, 0, 1))
 HALF_STEP = ((1, 0, 0, 0), (1, 1, 0, 0), (0, 1, 0, 0), (0, 1, 1, 0), (0, 0, 1, 0), (0, 0, 1, 1), (0, 0, 0, 1), (1, 0, 0, 1))

@@ -53,7 +53,7 @@ class GpioHomeSwitch:
         self.wiring = wiring
 
     def active(self) -> bool:
-        from companion.exceptions import SensorReadingError
+        from companion.domain.exceptions import SensorReadingError
 
         values = {_is_active(self.request.get_value(self.wiring.line)) for _ in range(self.wiring.reads)}
         if len(values) != 1:

@@ -7,12 +7,12 @@ from typing import Callable
 
 import numpy as np
 
-from companion.exceptions import NorthFinderError
+from companion.domain.exceptions import NorthFinderError
 from companion.hardware.adxl355 import Adxl355, transport_for
 from companion.hardware.gpio_stepper import GpioStepper
 from companion.hardware.mpu9250 import Mpu9250
 from companion.hardware.settings import RigSettings
-from companion.procedure.ports import Clock
+from companion.domain.ports import Clock
 
 WIGGLE_STEPS = 8
 SAMPLES = 5

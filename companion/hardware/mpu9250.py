@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.exceptions import SensorIdentityError, SensorReadingError
+from companion.domain.exceptions import SensorIdentityError, SensorReadingError
 from companion.hardware.bus_retry import with_retries
-from companion.procedure.ports import Clock
+from companion.domain.ports import Clock
 
 log = logging.getLogger(__name__)
 

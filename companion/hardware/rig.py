@@ -1,4 +1,5 @@
-"""Assemble the rig from its settings and bus objects: drivers opened, the Imu and Turntable ports.
+"""Assemble the rig from its settings and bus objects: drivers opened, the Imu and Stepper ports (the
+composition, app/rig_factory.py, builds the procedure's Turntable on the steppers).
 
 `open_rig` takes the bus objects, so the same assembly serves the Pi (`open_pi_buses`: smbus2, spidev,
 gpiod) and the register-level emulations (sim/emulated_rig.py).
@@ -13,8 +14,7 @@ from companion.hardware.home_switch import GpioHomeSwitch, request_home_switch_l
 from companion.hardware.mpu9250 import Mpu9250
 from companion.hardware.sampler import SampledImu
 from companion.hardware.settings import RigSettings
-from companion.procedure.ports import Clock
-from companion.procedure.turntable import Turntable
+from companion.domain.ports import Clock
 
 
 @dataclass
@@ -39,10 +39,6 @@ class HardwareRig:
     steppers: tuple[GpioStepper, GpioStepper, GpioStepper]
     buses: RigBuses
     home_switches: dict = field(default_factory=dict)
-
-    def turntable(self, clock: Clock, release_coils_when_dwelling: bool, settle_s: float, yaw_approach_steps: int = 16) -> Turntable:
-        roll, pitch, yaw = self.steppers
-        return Turntable(roll, pitch, yaw, clock, release_coils_when_dwelling, approach_steps=yaw_approach_steps, settle_s=settle_s)
 
     def close(self) -> None:
         for s in self.steppers:

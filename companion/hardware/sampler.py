@@ -19,11 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.exceptions import SensorReadingError
+from companion.domain.exceptions import SensorReadingError
 from companion.hardware.adxl355 import Adxl355
 from companion.hardware.mpu9250 import Mpu9250
-from companion.northfinding.accel_correction import STANDARD_GRAVITY_MPS2
-from companion.procedure.ports import Clock, ImuBlock
+from companion.domain.units import STANDARD_GRAVITY_MPS2
+from companion.domain.ports import Clock, ImuBlock
 
 STUCK_MIN_SAMPLES = 50
 GRAVITY_SANITY_G = (0.7, 1.3)

@@ -12,8 +12,8 @@ from companion.hardware.axes import mounting_matrix
 from companion.hardware.gpio_stepper import NOMINAL_GEAR_RATIO, StepperWiring
 from companion.hardware.home_switch import BIASES, HomeSwitchWiring
 from companion.hardware.mpu9250 import Mpu9250Settings
-from companion.procedure.homing import HomingSpec
-from companion.yaml_fields import Fields
+from companion.domain.homing import HomingSpec
+from companion.domain.yaml_fields import Fields
 
 BUS_PINS = frozenset({2, 3, 7, 8, 9, 10, 11})
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-STANDARD_GRAVITY_MPS2 = 9.80665
+from companion.domain.units import STANDARD_GRAVITY_MPS2
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import numpy as np
 
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.cramer_rao import ALLAN_TAU_S, block_mean_differences
-from companion.northfinding.dwell import Dwell
+from companion.domain.dwell import Dwell
 from companion.northfinding.dwell_summary import DwellSummary, summarise_dwell
 from companion.northfinding.position_pipeline import (
     PaperPipelineParams,

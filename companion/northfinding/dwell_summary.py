@@ -15,7 +15,7 @@ from companion.northfinding.accel_correction import (
     AccelTemperatureModel,
     correct_acceleration_g,
 )
-from companion.northfinding.dwell import Dwell
+from companion.domain.dwell import Dwell
 from companion.northfinding.robust_kalman import MAD_TO_SD as _MAD_TO_SD
 
 _CLIP_SD = 5.0

@@ -8,7 +8,7 @@ drift rates); the result's heading and sigma use every lap.
 
 import numpy as np
 
-from companion.exceptions import MethodInputError
+from companion.domain.exceptions import MethodInputError
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.cramer_rao import white_noise_density
 from companion.northfinding.dwell_stats import as_dwell_stats

@@ -18,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from companion.exceptions import MethodInputError
+from companion.domain.exceptions import MethodInputError
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.circular import circular_std_deg
 from companion.northfinding.dwell_stats import DwellStats, as_dwell_stats

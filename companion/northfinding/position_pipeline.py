@@ -16,7 +16,7 @@ from companion.northfinding.accel_correction import (
 from companion.northfinding.accel_rate import accel_rate_dps
 from companion.northfinding.attitude import tilt_from_acceleration
 from companion.northfinding.c_frame_rates import c_frame_rates_dps
-from companion.northfinding.dwell import Dwell
+from companion.domain.dwell import Dwell
 from companion.northfinding.frequency_weighted_mean import (
     PAPER_ACCEL_RATE_LIMIT_DPS,
     PAPER_BINS,

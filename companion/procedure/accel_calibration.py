@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.northfinding.accel_correction import STANDARD_GRAVITY_MPS2
-from companion.procedure.ports import Imu
+from companion.domain.units import STANDARD_GRAVITY_MPS2
+from companion.domain.ports import Imu
 from companion.procedure.turntable import Turntable
 
 

@@ -10,17 +10,16 @@ from typing import Callable
 
 import numpy as np
 
-from companion.exceptions import SensorError, StageSlipped
+from companion.domain.exceptions import SensorError, StageSlipped
 from companion.northfinding.accel_correction import AccelTemperatureModel
-from companion.northfinding.dwell import Dwell
+from companion.domain.dwell import Dwell
 from companion.northfinding.dwell_stats import DwellStats, summarise_dwells
 from companion.northfinding.position_pipeline import PaperPipelineParams
 from companion.procedure.closure import LapClosure, lap_closure
-from companion.procedure.ports import Imu
+from companion.domain.ports import DwellSink, Imu
 from companion.procedure.schedule import Schedule
 from companion.procedure.still_acquire import acquire_still
 from companion.procedure.turntable import Turntable
-from companion.recording.writer import RecordingWriter
 
 
 class DwellCollector:
@@ -100,7 +99,7 @@ def record_laps(
     imu: Imu,
     schedule: Schedule,
     laps: int,
-    writer: RecordingWriter,
+    writer: DwellSink,
     t_origin_s: float,
     on_position: Callable[[Progress], None] | None = None,
     first_lap: int = 0,

@@ -9,13 +9,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.exceptions import TurntableError
+from companion.domain.exceptions import TurntableError
 from companion.northfinding.accel_correction import (
     AccelTemperatureModel,
     correct_acceleration_g,
 )
 from companion.northfinding.attitude import tilt_from_acceleration
-from companion.procedure.ports import Imu
+from companion.domain.ports import Imu
 from companion.procedure.still_acquire import acquire_still
 from companion.procedure.turntable import Turntable
 

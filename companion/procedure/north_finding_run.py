@@ -1,4 +1,4 @@
-"""One north-finding acquisition run: level, go home, record laps into a new recording directory.
+"""One north-finding acquisition run: level, go home, record laps into a new recording (the RecordingStore port).
 
 The same code drives the hardware and the simulator; only the ports differ. `truth_heading_deg` is a
 hook for simulations (the recording's truth field); estimators never read it.
@@ -12,11 +12,9 @@ from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.procedure.acquisition import Progress, TeeWriter, record_laps
 from companion.procedure.closure import LapClosure
 from companion.procedure.leveling import LevelingResult, level_turntable
-from companion.procedure.ports import Clock, Imu
+from companion.domain.ports import Clock, Imu, RecordingStore
 from companion.procedure.schedule import Schedule
 from companion.procedure.turntable import Turntable
-from companion.recording.schema import RecordingMeta
-from companion.recording.writer import RecordingWriter
 
 
 @dataclass(frozen=True)
@@ -49,13 +47,12 @@ def run_acquisition(
     accel_model: AccelTemperatureModel,
     schedule: Schedule,
     laps: int,
-    out_dir,
+    store: RecordingStore,
     latitude_deg: float,
     sensors: dict,
     notes: str = "",
     truth_heading_deg: Callable[[], float] | None = None,
     on_position: Callable[[Progress], None] | None = None,
-    compress: bool = False,
     stop_after_lap: Callable[[int], bool] | None = None,
     collector=None,
     resume: ResumePoint | None = None,
@@ -64,10 +61,11 @@ def run_acquisition(
 ) -> AcquisitionRun:
     """Level, go home, record. `collector` (e.g. a DwellCollector) also receives every dwell written.
     With `resume`, continue the recording in out_dir from the resume point instead (no leveling: the
-    caller has checked that the turntable is where the journal says)."""
+    caller has checked that the turntable is where the journal says). `store` is where the dwells go durably:
+    storage/recording/writer.py `RecordingStore(out_dir, compress)`; service/recorded_run.py composes the two."""
     started = clock.monotonic_s()
     if resume is not None:
-        writer = RecordingWriter.reopen(out_dir)
+        writer = store.reopen()
         t_origin = clock.monotonic_s() - (resume.last_t_s + resume.gap_s)
         with writer:
             sink = writer if collector is None else TeeWriter(writer, collector)
@@ -75,10 +73,10 @@ def run_acquisition(
             written = record_laps(turntable, imu, schedule, laps, sink, t_origin, on_position, first_lap=resume.lap, stop_after_lap=stop_after_lap,
                                   on_closure=closures.append, accel_model=accel_model, first_position=resume.position,
                                   level_indices=resume.level_indices, after_position=after_position, fail_on_slip=fail_on_slip)
-        return AcquisitionRun(Path(out_dir), resume.leveling, written, started, clock.monotonic_s(), tuple(closures))
+        return AcquisitionRun(Path(store.directory), resume.leveling, written, started, clock.monotonic_s(), tuple(closures))
     leveling = level_turntable(turntable, imu, accel_model)
     turntable.move_yaw_to(0.0)
-    meta = RecordingMeta(
+    header = dict(
         sample_rate_hz=imu.sample_rate_hz,
         latitude_deg=latitude_deg,
         dwell_s=schedule.dwell_s,
@@ -89,9 +87,9 @@ def run_acquisition(
         truth_heading_deg=truth_heading_deg() if truth_heading_deg is not None else None,
     )
     t_origin = clock.monotonic_s()
-    with RecordingWriter(out_dir, meta, compress=compress) as writer:
+    with store.create(header) as writer:
         sink = writer if collector is None else TeeWriter(writer, collector)
         closures: list[LapClosure] = []
         written = record_laps(turntable, imu, schedule, laps, sink, t_origin, on_position, stop_after_lap=stop_after_lap,
                               on_closure=closures.append, accel_model=accel_model, after_position=after_position, fail_on_slip=fail_on_slip)
-    return AcquisitionRun(Path(out_dir), leveling, written, started, clock.monotonic_s(), tuple(closures))
+    return AcquisitionRun(Path(store.directory), leveling, written, started, clock.monotonic_s(), tuple(closures))

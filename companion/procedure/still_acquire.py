@@ -1,7 +1,7 @@
 """A dwell that the vehicle disturbed is measured again (the Imu raises DwellDisturbed)."""
 
-from companion.exceptions import DwellDisturbed, SensorError
-from companion.procedure.ports import Imu
+from companion.domain.exceptions import DwellDisturbed, SensorError
+from companion.domain.ports import Imu
 
 
 def acquire_still(imu: Imu, n_samples: int, max_remeasure: int = 5):

@@ -4,11 +4,11 @@ acquisition has lasted the time limit, or at the lap limit, and say which ended 
 import math
 from dataclasses import dataclass
 
-from companion.exceptions import MethodInputError
-from companion.methods import estimate_heading
+from companion.domain.exceptions import MethodInputError
+from companion.northfinding.methods import estimate_heading
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.position_pipeline import PaperPipelineParams
-from companion.procedure.ports import Clock
+from companion.domain.ports import Clock
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ shaft's position after a positive approach to index 0, at every dwell and at hom
 gyro). The turntable never decides on its own whether it may move: the caller checks safety.
 """
 
-from companion.exceptions import TurntableError
-from companion.procedure.ports import Clock, Stepper
+from companion.domain.exceptions import TurntableError
+from companion.domain.ports import Clock, Stepper
 
 
 class Turntable:

@@ -15,19 +15,19 @@ from pathlib import Path
 
 from pymavlink.dialects.v20.common import MAV_SEVERITY_ERROR, MAV_SEVERITY_INFO, MAV_SEVERITY_NOTICE, MAV_SEVERITY_WARNING
 
-from companion.exceptions import MethodInputError, NorthFinderError, RunAborted, ServiceStopping, StageSlipped
-from companion.methods import estimate_heading
+from companion.domain.exceptions import MethodInputError, NorthFinderError, RunAborted, ServiceStopping, StageSlipped
+from companion.northfinding.methods import estimate_heading
 from companion.northfinding.circular import wrap_360
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.heading_carry import vertical_rate_offset
 from companion.northfinding.stage_uncertainty import StageUncertainty, sigma_parts_deg
 from companion.procedure.acquisition import SummaryCollector
 from companion.procedure.leveling import tilt_deg
-from companion.procedure.north_finding_run import run_acquisition
+from companion.service.recorded_run import run_acquisition
 from companion.procedure.stop_rule import RunProgress, StopRule
-from companion.recording.journal import JournalEntry
-from companion.recording.summaries import summarise_recording
-from companion.service import commands as cmd
+from companion.storage.recording.journal import JournalEntry
+from companion.storage.recording.summaries import summarise_recording
+from companion.mavlink import commands as cmd
 from companion.service.run_journal import RunJournal
 
 TLOG_FILE = "telemetry.tlog"

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20.common import MAV_SEVERITY_ERROR, MAV_SEVERITY_NOTICE, MAV_SEVERITY_WARNING
 
-from companion.service import commands as cmd
-from companion.service import dialect
+from companion.mavlink import commands as cmd
+from companion.mavlink import dialect
 
 HOMED_AT_MARK = 1
 HOMED_BY_SWITCH = 2

@@ -11,8 +11,8 @@ from typing import Callable
 
 import numpy as np
 
-from companion.exceptions import DwellDisturbed
-from companion.procedure.ports import Imu, ImuBlock, Stepper
+from companion.domain.exceptions import DwellDisturbed
+from companion.domain.ports import Imu, ImuBlock, Stepper
 
 
 class GuardedStepper:

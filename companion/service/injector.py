@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 from companion.northfinding.circular import wrap_180
 from companion.northfinding.heading_carry import CarriedHeading, VerticalRateOffset
-from companion.service import injection
+from companion.mavlink import injection
 
 log = logging.getLogger(__name__)
 

@@ -4,7 +4,7 @@ checked, NF_MOUNT_YAW and NF_LAT frozen during a run, every accepted set persist
 import logging
 from typing import Callable
 
-from companion.exceptions import NorthFinderError
+from companion.domain.exceptions import NorthFinderError
 from companion.service.params import BY_NAME, PARAM_INDEX, PARAMS, ServiceParams, param_value, save_params, with_param
 
 log = logging.getLogger(__name__)

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import yaml
 
-from companion.atomic_file import write_text_atomic
-from companion.exceptions import ConfigError
+from companion.storage.atomic_file import write_text_atomic
+from companion.domain.exceptions import ConfigError
 from companion.northfinding.earth_rate import MAX_ABS_LATITUDE_DEG
-from companion.yaml_fields import Fields, load_yaml_mapping
+from companion.domain.yaml_fields import Fields, load_yaml_mapping
 
 MAV_PARAM_TYPE_INT32 = 6
 MAV_PARAM_TYPE_REAL32 = 9

@@ -17,9 +17,9 @@ from pymavlink.dialects.v20.common import MAV_SEVERITY_WARNING
 from companion.northfinding.circular import wrap_180
 from companion.procedure.leveling import LevelingResult, tilt_deg
 from companion.procedure.north_finding_run import ResumePoint
-from companion.recording.journal import JournalEntry, update_journal
-from companion.recording.summaries import summarise_recording
-from companion.service import commands as cmd
+from companion.storage.recording.journal import JournalEntry, update_journal
+from companion.storage.recording.summaries import summarise_recording
+from companion.mavlink import commands as cmd
 
 
 class Resumer:

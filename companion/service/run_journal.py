@@ -5,7 +5,7 @@ every position, and when the run ends (done, failed, stopped)."""
 from pathlib import Path
 from typing import Callable
 
-from companion.recording.journal import JournalEntry, update_journal
+from companion.storage.recording.journal import JournalEntry, update_journal
 
 
 class RunJournal:

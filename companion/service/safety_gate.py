@@ -8,7 +8,7 @@ whatever the policy. One stillness constant: STILL_BEFORE_MOVE_S.
 
 from typing import Callable
 
-from companion.exceptions import RunAborted, ServiceStopping
+from companion.domain.exceptions import RunAborted, ServiceStopping
 
 STILL_BEFORE_MOVE_S = 2.0
 

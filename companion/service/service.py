@@ -26,11 +26,11 @@ from typing import Callable
 
 from pymavlink.dialects.v20.common import MAV_SEVERITY_INFO, MAV_SEVERITY_WARNING
 
-from companion.exceptions import NorthFinderError
+from companion.domain.exceptions import NorthFinderError
 from companion.northfinding.earth_rate import latitude_problem
-from companion.recording.journal import JournalEntry
-from companion.service import commands as cmd
-from companion.service import injection
+from companion.storage.recording.journal import JournalEntry
+from companion.mavlink import commands as cmd
+from companion.mavlink import injection
 from companion.service.alignment_run import AlignmentOutcome, AlignmentRun
 from companion.service.autopilot_watch import AutopilotWatch
 from companion.service.command_handler import CommandHandler, Requester

@@ -10,7 +10,7 @@ from pathlib import Path
 from companion.northfinding.heading_carry import CarryModel
 from companion.northfinding.stage_uncertainty import StageUncertainty
 from companion.service.vehicle_state import StillnessLimits
-from companion.yaml_fields import Fields
+from companion.domain.yaml_fields import Fields
 
 AUTOPILOTS = ("ardupilot", "px4")
 ON_DISTURBANCE = ("abort", "pause")

@@ -9,9 +9,10 @@ so a crash on the way leaves an intent without an arrival, never a wrong index.
 
 from pymavlink.dialects.v20.common import MAV_SEVERITY_ERROR
 
-from companion.exceptions import NorthFinderError
-from companion.procedure.homing import HomingFailed, HomingSpec, find_home_edge
-from companion.service import commands as cmd
+from companion.domain.exceptions import NorthFinderError
+from companion.domain.homing import HomingSpec
+from companion.procedure.homing import HomingFailed, find_home_edge
+from companion.mavlink import commands as cmd
 
 YAW = "yaw"
 

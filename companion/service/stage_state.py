@@ -21,8 +21,8 @@ from pathlib import Path
 
 from pymavlink.dialects.v20.common import MAV_SEVERITY_ERROR, MAV_SEVERITY_NOTICE
 
-from companion.atomic_file import write_text_atomic
-from companion.exceptions import RecordingFormatError
+from companion.storage.atomic_file import write_text_atomic
+from companion.domain.exceptions import RecordingFormatError
 
 STAGE_FILE = "stage.json"
 STAGE_FORMAT = "north-finder-stage"

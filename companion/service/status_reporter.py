@@ -6,8 +6,8 @@ NF_HDG and NF_SIG are NaN while no vehicle heading exists (and so while the yaw 
 
 from pymavlink.dialects.v20.common import MAV_AUTOPILOT_INVALID, MAV_STATE_ACTIVE, MAV_STATE_STANDBY, MAV_TYPE_ONBOARD_CONTROLLER
 
-from companion.service import commands as cmd
-from companion.service import dialect
+from companion.mavlink import commands as cmd
+from companion.mavlink import dialect
 
 
 class StatusReporter:

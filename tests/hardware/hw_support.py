@@ -3,7 +3,7 @@
 import numpy as np
 
 from companion.hardware.settings import rig_settings_from_fields
-from companion.yaml_fields import Fields
+from companion.domain.yaml_fields import Fields
 
 
 def rig_settings(**pi):

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from hw_support import FixedSource
 
-from companion.exceptions import SensorIdentityError, SensorIOError, SensorReadingError
+from companion.domain.exceptions import SensorIdentityError, SensorIOError, SensorReadingError
 from companion.hardware import adxl355 as adx
 from companion.hardware.adxl355 import (
     Adxl355,
@@ -11,8 +11,8 @@ from companion.hardware.adxl355 import (
     SpiTransport,
     accel_20bit,
 )
-from sim.clock import VirtualClock
-from sim.emulated_devices import EmulatedAdxl355
+from companion.sim.clock import VirtualClock
+from companion.sim.emulated_devices import EmulatedAdxl355
 
 G = 9.80665
 

@@ -4,17 +4,18 @@ import numpy as np
 import pytest
 from hw_support import rig_settings
 
-from companion.calibration_file import load_accel_calibration
-from companion.exceptions import SensorError
+from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.exceptions import SensorError
 from companion.hardware.hw_check import hw_check
 from companion.northfinding.ellipsoid_fit import ellipsoid_fit
 from companion.procedure.accel_calibration import calibration_sweep
 from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.leveling import level_turntable
 from companion.procedure.schedule import paper_schedule
-from sim.emulated_rig import build_emulated_rig, emulated_buses
-from sim.scenario import SimScenario
-from sim.world import SimWorld
+from companion.procedure.turntable import Turntable
+from companion.sim.emulated_rig import build_emulated_rig, emulated_buses
+from companion.sim.scenario import SimScenario
+from companion.sim.world import SimWorld
 
 RATE_HZ = 20.0
 
@@ -24,7 +25,7 @@ def emulated(base_tilt=(0.0, 0.0), seed=3, **pi):
                            sample_rate_hz=RATE_HZ, base_tilt_deg=base_tilt)
     settings = rig_settings(sample_rate_hz=RATE_HZ, **pi)
     em = build_emulated_rig(scenario, settings)
-    return em, em.rig.turntable(em.world.clock, True, 0.5)
+    return em, Turntable(*em.rig.steppers, em.world.clock, True, settle_s=0.5)
 
 
 def test_emulated_samples_match_the_simulated_physics():

@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from hw_support import FixedSource, rig_settings
 
-from companion.exceptions import SensorReadingError
+from companion.domain.exceptions import SensorReadingError
 from companion.hardware.rig import RigBuses, open_rig
-from sim.clock import VirtualClock
-from sim.emulated_devices import EmulatedAdxl355, EmulatedLineRequest, EmulatedMpu9250
+from companion.sim.clock import VirtualClock
+from companion.sim.emulated_devices import EmulatedAdxl355, EmulatedLineRequest, EmulatedMpu9250
 
 G = 9.80665
 
@@ -67,7 +67,7 @@ def test_impossible_gravity_is_reported():
 
 
 def test_sample_rate_above_the_device_rate_is_refused():
-    from companion.exceptions import ConfigError
+    from companion.domain.exceptions import ConfigError
 
     with pytest.raises(ConfigError, match="sample_rate_hz"):
         rig_settings(sample_rate_hz=500.0)

@@ -1,7 +1,7 @@
 import pytest
 from hw_support import rig_settings
 
-from companion.exceptions import ConfigError
+from companion.domain.exceptions import ConfigError
 
 
 def test_defaults_are_the_documented_wiring():
@@ -27,7 +27,7 @@ def test_bad_keys_are_named(pi, key):
 
 def test_g_sensitivity_figure_is_required():
     from companion.hardware.settings import rig_settings_from_fields
-    from companion.yaml_fields import Fields
+    from companion.domain.yaml_fields import Fields
 
     with pytest.raises(ConfigError, match="gyro_g_sensitivity_dps_per_g"):
         rig_settings_from_fields(Fields({}, "test.yaml", "pi"))

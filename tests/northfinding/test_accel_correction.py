@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from companion.calibration_file import load_accel_calibration
+from companion.storage.calibration_file import load_accel_calibration
 from companion.northfinding.accel_correction import (
     IDENTITY_ACCEL_MODEL,
     STANDARD_GRAVITY_MPS2,

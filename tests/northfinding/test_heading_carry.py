@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from companion.northfinding.dwell import Dwell
+from companion.domain.dwell import Dwell
 from companion.northfinding.heading_carry import CarriedHeading, CarryModel, VerticalRateOffset, carried_sigma_deg, vertical_rate_offset
 
 

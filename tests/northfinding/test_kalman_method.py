@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from companion.calibration_file import load_accel_calibration
-from companion.exceptions import MethodInputError
+from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.exceptions import MethodInputError
 from companion.northfinding.circular import wrap_180
-from companion.northfinding.dwell import Dwell
+from companion.domain.dwell import Dwell
 from companion.northfinding.kalman_method import estimate_kalman
 from companion.procedure.schedule import Schedule, paper_schedule
-from sim.monte_carlo import simulate_dwells
-from sim.scenario import SimScenario
-from sim.vehicle_motion import VehicleMotionSpec
+from companion.sim.monte_carlo import simulate_dwells
+from companion.sim.scenario import SimScenario
+from companion.sim.vehicle_motion import VehicleMotionSpec
 
 LAT = 35.26
 TACTICAL_G = 1e-3

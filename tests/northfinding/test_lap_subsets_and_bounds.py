@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from companion.northfinding.circular import wrap_180
 from companion.northfinding.cramer_rao import white_noise_bound_deg, white_noise_density
-from companion.northfinding.dwell import Dwell
+from companion.domain.dwell import Dwell
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.lap_subsets import (
     distinct_lap_curve,

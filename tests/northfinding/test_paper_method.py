@@ -4,17 +4,17 @@
 import numpy as np
 import pytest
 
-from companion.calibration_file import load_accel_calibration
-from companion.exceptions import MethodInputError
+from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.exceptions import MethodInputError
 from companion.northfinding.circular import wrap_180
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.paper_method import estimate_paper
 from companion.northfinding.phase_fit import lap_initial_azimuth
 from companion.northfinding.position_pipeline import PaperPipelineParams
 from companion.procedure.schedule import Schedule, paper_schedule
-from companion.recording import read_recording
-from sim.rig import simulate_recording
-from sim.scenario import SimScenario
+from companion.storage.recording import read_recording
+from companion.sim.rig import simulate_recording
+from companion.sim.scenario import SimScenario
 
 LAT = 35.26
 A = horizontal_earth_rate_dps(LAT)

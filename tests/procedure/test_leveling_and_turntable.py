@@ -1,15 +1,15 @@
 import numpy as np
 import pytest
 
-from companion.calibration_file import load_accel_calibration
-from companion.exceptions import TurntableError
+from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.exceptions import TurntableError
 from companion.procedure.leveling import level_turntable
-from companion.procedure.ports import ImuBlock
+from companion.domain.ports import ImuBlock
 from companion.procedure.turntable import Turntable
-from sim.clock import VirtualClock
-from sim.rig import build_sim_rig
-from sim.scenario import SimScenario
-from sim.vehicle_motion import VehicleMotionSpec
+from companion.sim.clock import VirtualClock
+from companion.sim.rig import build_sim_rig
+from companion.sim.scenario import SimScenario
+from companion.sim.vehicle_motion import VehicleMotionSpec
 
 
 def _rig(**kw):

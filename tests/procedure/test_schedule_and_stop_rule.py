@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from companion.calibration_file import load_accel_calibration
+from companion.storage.calibration_file import load_accel_calibration
 from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.leveling import level_turntable
 from companion.procedure.schedule import ordered_schedule, paper_schedule
 from companion.procedure.stop_rule import StopRule
-from sim.rig import build_sim_rig
-from sim.scenario import SimScenario
+from companion.sim.rig import build_sim_rig
+from companion.sim.scenario import SimScenario
 
 
 def test_ordered_schedule_dwell_follows_the_allan_corner():
@@ -61,7 +61,7 @@ def test_tilt_cycle_tilts_laps_and_ends_level():
 
 @pytest.mark.parametrize("method", ["kalman", "paper"])
 def test_a_summary_collector_keeps_no_samples_and_estimates_as_the_samples_do(method):
-    from companion.methods import estimate_heading
+    from companion.northfinding.methods import estimate_heading
     from companion.northfinding.dwell_stats import DwellStats
     from companion.northfinding.position_pipeline import PaperPipelineParams
     from companion.procedure.acquisition import SummaryCollector, TeeWriter

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from tests_support import DATA, GOLDEN
 
-from companion.calibration_file import load_accel_calibration
+from companion.storage.calibration_file import load_accel_calibration
 from companion.northfinding.paper_method import estimate_paper
-from companion.recording import COLUMNS, read_recording
+from companion.storage.recording import COLUMNS, read_recording
 
 
 def test_golden_header_and_metadata_are_format_v1():

@@ -4,11 +4,11 @@
 import numpy as np
 import pytest
 
-from companion.cli import main
-from companion.exceptions import RecordingFormatError
-from companion.recording import read_recording
-from companion.recording.schema import MAX_INDEX, RecordingMeta
-from companion.recording.writer import RecordingWriter
+from companion.app.cli import main
+from companion.domain.exceptions import RecordingFormatError
+from companion.storage.recording import read_recording
+from companion.storage.recording.schema import MAX_INDEX, RecordingMeta
+from companion.storage.recording.writer import RecordingWriter
 
 
 def _set_column(path, column: int, value: str, rows) -> None:
@@ -53,7 +53,7 @@ def test_the_writer_refuses_an_index_out_of_range(tmp_path):
 
 
 def test_a_journal_with_a_lap_out_of_range_is_refused_and_not_resumed(tmp_path):
-    from companion.recording.journal import JOURNAL_FILE, JournalEntry, latest_running, read_journal, write_journal
+    from companion.storage.recording.journal import JOURNAL_FILE, JournalEntry, latest_running, read_journal, write_journal
 
     run = tmp_path / "run-x"
     run.mkdir()

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import yaml
 
-from companion.exceptions import RecordingFormatError
-from companion.recording import read_recording, reader
-from companion.recording.schema import MAX_DWELL_SAMPLES, MAX_LINE_BYTES
+from companion.domain.exceptions import RecordingFormatError
+from companion.storage.recording import read_recording, reader
+from companion.storage.recording.schema import MAX_DWELL_SAMPLES, MAX_LINE_BYTES
 
 
 def _rewrite(path, fn):

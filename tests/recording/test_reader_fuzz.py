@@ -12,8 +12,8 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from companion.exceptions import RecordingFormatError
-from companion.recording.reader import read_recording
+from companion.domain.exceptions import RecordingFormatError
+from companion.storage.recording.reader import read_recording
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden-recording"
 EXAMPLES = int(os.environ.get("NF_FUZZ_EXAMPLES", "150"))
@@ -120,7 +120,7 @@ def _outcome(d: Path):
 def test_the_block_size_never_changes_what_a_mutated_recording_reads_as(mutations, block_bytes):
     """The streaming reader cuts the file into blocks: where the cuts fall must not change the samples,
     the warnings or the error (its message names the same line and column)."""
-    from companion.recording import reader
+    from companion.storage.recording import reader
 
     with tempfile.TemporaryDirectory() as tmp:
         d = _mutated_recording(Path(tmp), mutations)

@@ -3,8 +3,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from companion.exceptions import RecordingFormatError
-from companion.recording import RecordingMeta, RecordingWriter, read_recording
+from companion.domain.exceptions import RecordingFormatError
+from companion.storage.recording import RecordingMeta, RecordingWriter, read_recording
 
 
 def _dwell(rng, n, t0, rate_hz):

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from tests_support import GOLDEN
 
-from companion.calibration_file import load_accel_calibration
-from companion.methods import estimate_heading
+from companion.storage.calibration_file import load_accel_calibration
+from companion.northfinding.methods import estimate_heading
 from companion.northfinding.allan_deviation import pooled_allan
 from companion.northfinding.position_pipeline import PaperPipelineParams
-from companion.recording import read_recording, reader, summaries
-from companion.recording.summaries import pooled_allan_sums, summarise_recording
+from companion.storage.recording import read_recording, reader, summaries
+from companion.storage.recording.summaries import pooled_allan_sums, summarise_recording
 
 
 @pytest.mark.parametrize("method", ["paper", "kalman"])

@@ -2,9 +2,9 @@
 
 import yaml
 
-from companion.config import load_config
-from companion.service.runner import build_service
-from companion.shipped import shipped_config_dir
+from companion.app.config import load_config
+from companion.app.runner import build_service
+from companion.domain.shipped import shipped_config_dir
 
 
 def fast_config_file(tmp_path, base="sim.yaml", service=None, autopilot=None, procedure=None, simulation=None, auto_align=False,
@@ -84,7 +84,7 @@ def crash_at(b, t_s):
 
 def restart(b, events=None):
     """A new service on the same rig, link, autopilot and recordings directory, as after a crash."""
-    from companion.service.runner import params_from_config, start_service
+    from companion.app.runner import params_from_config, start_service
 
     old = b.service
     old.link.stop_tlog()

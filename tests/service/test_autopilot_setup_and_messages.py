@@ -8,9 +8,9 @@ import pymavlink
 import yaml
 from svc_support import after, bundle, serve_until
 
-from companion.cli import main
-from companion.service import dialect, injection
-from companion.shipped import shipped_config_dir
+from companion.app.cli import main
+from companion.mavlink import dialect, injection
+from companion.domain.shipped import shipped_config_dir
 
 
 def factory_config(tmp_path):

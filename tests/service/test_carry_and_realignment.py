@@ -9,7 +9,7 @@ import pytest
 from svc_support import bundle, finished, serve_until
 
 from companion.northfinding.circular import wrap_180
-from sim.ekf3_yaw import Ekf3Yaw
+from companion.sim.ekf3_yaw import Ekf3Yaw
 
 
 def truth_error(b) -> float:
@@ -40,7 +40,7 @@ def test_todays_carry_logic_runs_away_on_the_ekf_model():
 def aligned(tmp_path):
     b = bundle(tmp_path, procedure={"laps": 2})
     b.service.pending_start = None
-    from companion.service import commands as cmd
+    from companion.mavlink import commands as cmd
 
     b.service.run_alignment(cmd.StartRequest(1, None, None, None, "test"))
     serve_until(b, finished, max_s=60.0)
@@ -105,12 +105,12 @@ def test_with_the_same_yaw_source_in_both_sets_the_ekf_only_slews(tmp_path):
     """EK3_SRC2_YAW = 6 (what setup-autopilot used to set): the switch resets nothing; the operator is
     told at connect that the parameter is wrong, and the EKF's reported yaw rate on the static vehicle
     does not count as motion."""
-    from sim.autopilot import CONFIGURED_PARAMS
+    from companion.sim.autopilot import CONFIGURED_PARAMS
 
     b = bundle(tmp_path)
     try:
         b.autopilot.params = {**CONFIGURED_PARAMS, "EK3_SRC2_YAW": 6.0}
-        from companion.service import commands as cmd
+        from companion.mavlink import commands as cmd
 
         serve_until(b, lambda s: False, max_s=3.0)
         assert "EK3_SRC2_YAW" in b.service.autopilot_param_problems
@@ -152,7 +152,7 @@ def test_motion_while_the_turntable_turns_drops_the_heading(aligned):
 def test_noise_free_carry_does_not_move_the_heading(tmp_path):
     b = bundle(tmp_path, simulation={"profile": "ideal"})
     try:
-        from companion.service import commands as cmd
+        from companion.mavlink import commands as cmd
 
         b.service.run_alignment(cmd.StartRequest(1, None, None, None, "test"))
         serve_until(b, finished, max_s=60.0)
@@ -170,7 +170,7 @@ def test_noise_free_with_backlash_tilt_and_temperature_the_vehicle_heading_is_ri
     Tolerance: a quarter of a yaw step (0.044 deg), the stage's resolution."""
     b = bundle(tmp_path, simulation={"profile": "ideal", "yaw_backlash_steps": backlash_steps})
     try:
-        from companion.service import commands as cmd
+        from companion.mavlink import commands as cmd
 
         out = b.service.run_alignment(cmd.StartRequest(1, None, None, None, "test"))
         step_deg = 360.0 / b.rig.world.yaw.steps_per_rev

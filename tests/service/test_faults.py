@@ -66,13 +66,13 @@ def test_wall_clock_jumps_do_not_disturb_a_run(tmp_path, monkeypatch):
 def test_a_resume_after_a_wall_clock_step_back_is_refused(tmp_path, monkeypatch):
     """Gap checks use wall time across a power cut (monotonic time restarts at boot); a negative gap means
     the clock was stepped, and the cut-short run is abandoned rather than trusted."""
-    from companion.recording.journal import JournalEntry, read_journal, write_journal
+    from companion.storage.recording.journal import JournalEntry, read_journal, write_journal
 
     root = tmp_path / "runs"
     d = root / "run-x"
     d.mkdir(parents=True)
-    from companion.recording.schema import RecordingMeta
-    from companion.recording.writer import RecordingWriter
+    from companion.storage.recording.schema import RecordingMeta
+    from companion.storage.recording.writer import RecordingWriter
 
     RecordingWriter(d, RecordingMeta(sample_rate_hz=20.0, latitude_deg=35.26, dwell_s=3.0, positions_per_lap=17, yaw_step_deg=22.5,
                                      sensors={}, notes="")).close()
@@ -89,8 +89,8 @@ def test_a_resume_after_a_wall_clock_step_back_is_refused(tmp_path, monkeypatch)
 def test_a_full_disk_mid_run_fails_the_run_with_the_reason_and_the_journal_says_so(tmp_path, monkeypatch):
     import errno
 
-    from companion.recording.journal import read_journal
-    from companion.recording.writer import RecordingWriter
+    from companion.storage.recording.journal import read_journal
+    from companion.storage.recording.writer import RecordingWriter
 
     plain = RecordingWriter.write_dwell
     count = {"n": 0}

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from svc_support import bundle
 
-from companion.service import dialect
+from companion.mavlink import dialect
 from companion.service.params import PARAMS
 
 EXAMPLES = int(os.environ.get("NF_FUZZ_EXAMPLES", "150"))

@@ -7,13 +7,13 @@ import pytest
 import yaml
 from svc_support import after, bundle, fast_config_file, serve_until
 
-from companion.cli import main
-from companion.config import load_config
+from companion.app.cli import main
+from companion.app.config import load_config
 from companion.hardware.home_switch import GpioHomeSwitch
 from companion.northfinding.circular import wrap_180
-from companion.service.runner import build_service
+from companion.app.runner import build_service
 from companion.service.stage_state import StageState, read_stage_state, write_stage_state
-from companion.shipped import shipped_config_dir
+from companion.domain.shipped import shipped_config_dir
 
 SWITCH = {"yaw": {"offset_steps": 40, "window_steps": 30, "repeatability_sd_steps": 0.1}}
 

@@ -8,10 +8,10 @@ import sys
 import pytest
 from svc_support import bundle, finished, serve_until
 
-from companion.cli import main
-from companion.exceptions import AlreadyRunning
-from companion.instance_lock import InstanceLock
-from companion.recording.reader import read_recording
+from companion.app.cli import main
+from companion.domain.exceptions import AlreadyRunning
+from companion.storage.instance_lock import InstanceLock
+from companion.storage.recording.reader import read_recording
 
 
 def test_a_second_service_on_the_same_directory_is_refused_and_the_first_run_stays_readable(tmp_path, capsys):
@@ -19,7 +19,7 @@ def test_a_second_service_on_the_same_directory_is_refused_and_the_first_run_sta
     try:
         with pytest.raises(AlreadyRunning, match=f"pid {os.getpid()}"):
             bundle(tmp_path)
-        from companion.service import commands as cmd
+        from companion.mavlink import commands as cmd
 
         out = first.service.run_alignment(cmd.StartRequest(1, None, None, None, "test"))
         serve_until(first, finished, max_s=30.0)
@@ -34,7 +34,7 @@ def test_a_second_service_on_the_same_directory_is_refused_and_the_first_run_sta
 
 def test_the_command_line_exits_2_naming_the_process_that_holds_the_directory(tmp_path):
     runs = tmp_path / "runs"
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from companion.instance_lock import recordings_lock;"
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from companion.storage.instance_lock import recordings_lock;"
                                f"recordings_lock({str(runs)!r}); print('held', flush=True); time.sleep(60)"],
                               stdout=subprocess.PIPE, text=True)
     try:

@@ -13,16 +13,16 @@ import numpy as np
 import pytest
 from svc_support import fast_config_file, serve_until
 
-from companion.calibration_file import load_accel_calibration
-from companion.config import load_config
-from companion.methods import estimate_heading
+from companion.storage.calibration_file import load_accel_calibration
+from companion.app.config import load_config
+from companion.northfinding.methods import estimate_heading
 from companion.northfinding.circular import wrap_180
-from companion.recording.journal import read_journal
-from companion.recording.reader import read_recording
-from companion.service.runner import build_service
+from companion.storage.recording.journal import read_journal
+from companion.storage.recording.reader import read_recording
+from companion.app.runner import build_service
 from companion.service.stage_state import read_stage_intent
 
-RUN = "import sys; from companion.cli import main; sys.exit(main(['run', '--config', sys.argv[1], '--json']))"
+RUN = "import sys; from companion.app.cli import main; sys.exit(main(['run', '--config', sys.argv[1], '--json']))"
 
 
 def config(tmp_path):

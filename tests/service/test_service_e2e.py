@@ -5,8 +5,8 @@ import math
 import pytest
 from svc_support import after, bundle, finished, serve_until
 
-from companion.recording.reader import read_recording
-from companion.service import commands as cmd
+from companion.storage.recording.reader import read_recording
+from companion.mavlink import commands as cmd
 
 ACCEPTED, IN_PROGRESS, DENIED, TEMP_REJ, CANCELLED, FAILED = 0, 5, 2, 1, 6, 4
 
@@ -188,7 +188,7 @@ def test_command_for_another_system_is_ignored(svc):
 def test_each_run_leaves_a_tlog_beside_its_recording(svc):
     from pymavlink import mavutil
 
-    from companion.service import dialect
+    from companion.mavlink import dialect
 
     after(svc, 1.0, lambda now: svc.ground_station.start(laps=1))
     serve_until(svc, finished)

@@ -6,7 +6,7 @@ import yaml
 from svc_support import after, bundle, serve_until
 
 from companion.service.params import PARAMS
-from sim.ground_station import SimGroundStation
+from companion.sim.ground_station import SimGroundStation
 
 KEY = "42" * 32
 

@@ -11,14 +11,14 @@ import time
 import pytest
 from svc_support import fast_config_file, serve_until
 
-from companion.cli import main
-from companion.config import load_config
+from companion.app.cli import main
+from companion.app.config import load_config
 from companion.northfinding.circular import wrap_180
-from companion.recording.journal import read_journal
-from companion.service.runner import build_service
+from companion.storage.recording.journal import read_journal
+from companion.app.runner import build_service
 from companion.service.stage_state import StageState, read_stage_intent, read_stage_state
 
-RUN = "import sys; from companion.cli import main; sys.exit(main(['run', '--config', sys.argv[1], '--json']))"
+RUN = "import sys; from companion.app.cli import main; sys.exit(main(['run', '--config', sys.argv[1], '--json']))"
 
 
 def config(tmp_path, profile="ideal"):
@@ -127,7 +127,7 @@ def test_a_version_1_stage_file_migrates_and_an_intent_without_arrival_reads_as_
 
 @pytest.mark.parametrize("field,value", [("yaw_index", 1.5), ("yaw_index", True), ("moving_to", "a"), ("homed_by", "magic")])
 def test_a_stage_file_with_a_bad_field_is_refused_naming_it(tmp_path, field, value):
-    from companion.exceptions import RecordingFormatError
+    from companion.domain.exceptions import RecordingFormatError
     from companion.service.stage_state import write_stage_state
 
     write_stage_state(tmp_path, StageState.known("x", "switch", 7))

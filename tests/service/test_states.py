@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from companion.service import dialect
+from companion.mavlink import dialect
 from companion.service.states import TRANSITIONS, WHY, check_transition, mermaid
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "service.md"

@@ -4,14 +4,15 @@
 import numpy as np
 import pytest
 
-from companion.calibration_file import load_accel_calibration
-from companion.methods import estimate_heading
+from companion.storage.calibration_file import load_accel_calibration
+from companion.northfinding.methods import estimate_heading
 from companion.northfinding.circular import wrap_180
 from companion.procedure.north_finding_run import run_acquisition
+from companion.storage.recording.writer import RecordingStore
 from companion.procedure.schedule import ordered_schedule
-from companion.recording.reader import read_recording
-from sim.rig import build_sim_rig, sim_sensors
-from sim.scenario import SimScenario
+from companion.storage.recording.reader import read_recording
+from companion.sim.rig import build_sim_rig, sim_sensors
+from companion.sim.scenario import SimScenario
 
 
 class _Believed:
@@ -38,7 +39,7 @@ def test_the_heading_error_of_a_wrong_gear_ratio(tmp_path, believed_ratio, error
     tt = rig.turntable
     tt.yaw = _Believed(rig.world.yaw, 2048 * believed_ratio / 64.0)
     out = tmp_path / "rec"
-    run_acquisition(tt, rig.imu, rig.clock, load_accel_calibration(), ordered_schedule(0.0025, 2.78e-4), 2, out, latitude_deg=35.26,
+    run_acquisition(tt, rig.imu, rig.clock, load_accel_calibration(), ordered_schedule(0.0025, 2.78e-4), 2, RecordingStore(out), latitude_deg=35.26,
                     sensors=sim_sensors(sc, rig.world.profile), truth_heading_deg=rig.world.sensor_heading_deg)
     rec = read_recording(out)
     r = estimate_heading("kalman", rec.dwells(), 35.26, load_accel_calibration(), sensors=rec.meta.sensors)

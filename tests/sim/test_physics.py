@@ -5,21 +5,21 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from companion.calibration_file import load_accel_calibration
-from companion.northfinding.accel_correction import STANDARD_GRAVITY_MPS2
+from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.units import STANDARD_GRAVITY_MPS2
 from companion.northfinding.earth_rate import (
     horizontal_earth_rate_dps,
     vertical_earth_rate_dps,
 )
 from companion.procedure.leveling import level_turntable, tilt_deg
 from companion.procedure.schedule import paper_schedule
-from companion.recording import read_recording
-from sim.noise_profile import load_noise_profile
-from sim.rig import build_sim_rig, simulate_recording
-from sim.rotations import tilt_of_z_deg
-from sim.scenario import SimScenario
-from sim.temperature import TemperatureProfile
-from sim.vehicle_motion import VehicleMotionSpec
+from companion.storage.recording import read_recording
+from companion.sim.noise_profile import load_noise_profile
+from companion.sim.rig import build_sim_rig, simulate_recording
+from companion.sim.rotations import tilt_of_z_deg
+from companion.sim.scenario import SimScenario
+from companion.sim.temperature import TemperatureProfile
+from companion.sim.vehicle_motion import VehicleMotionSpec
 
 LAT = 35.26
 

@@ -93,7 +93,7 @@ def main(argv=None) -> int:
         mavproxy = harness.start_mavproxy(out)
         time.sleep(3.0)
         gcs = harness.Listener(f"udpin:127.0.0.1:{harness.GCS_UDP_PORT}", 255, 190, heartbeat=True)
-        from companion.service import dialect
+        from companion.mavlink import dialect
 
         d = dialect.load()
         start_cmd, cancel_cmd = d.MAV_CMD_NORTH_FINDER_START, d.MAV_CMD_NORTH_FINDER_CANCEL
@@ -192,7 +192,7 @@ def main(argv=None) -> int:
         t = time.time()
         rc = harness.stop_process(service)
         time.sleep(2.0)
-        from companion.recording.journal import read_journal
+        from companion.storage.recording.journal import read_journal
 
         journals = {p.name: read_journal(p).state for p in sorted((out / "runs").iterdir()) if (p / "journal.json").exists()}
         figures["sigterm"] = {"rc": rc, "journals": journals,

@@ -98,7 +98,7 @@ class Listener:
     def __init__(self, url: str, source_system: int, source_component: int, heartbeat: bool):
         from pymavlink import mavutil
 
-        from companion.service import dialect
+        from companion.mavlink import dialect
 
         dialect.load()
         os.environ["MAVLINK20"] = "1"
@@ -171,7 +171,7 @@ def service_config(path: Path, recordings: Path, params_file: Path, profile: str
     home switch on the simulated yaw stage."""
     import yaml
 
-    from companion.shipped import shipped_config_dir
+    from companion.domain.shipped import shipped_config_dir
 
     d = yaml.safe_load((shipped_config_dir() / "sim-sitl.yaml").read_text())
     d["procedure"]["schedule_noise"]["bias_instability_dps"] = bias_instability_dps

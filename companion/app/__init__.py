@@ -1,0 +1,1 @@
+"""The application: CLI, composition (rig, service runner), config loading, reports and plots."""

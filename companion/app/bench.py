@@ -1,0 +1,80 @@
+"""`north-finder bench`: can this computer keep up with the configured procedure? One table.
+
+Measured on the configured rig (`hardware: pi` the real devices; `emulated` the same drivers on
+emulated registers in virtual time): one dwell sampled at the configured rate with the real drivers
+(the sampling loop's CPU time per sample, and the jitter of the sample times against 1 / rate), the
+per-dwell pipeline that turns those samples into their statistics (ours, and the paper's Figure 2
+chain), the estimator update the stop rule runs after each lap (on `laps` laps of that dwell's
+statistics at the schedule's headings), and the process's peak RSS. Each margin is the real time
+available over the time taken (> 1: keeps up): a sample interval per sample, a dwell per dwell, one
+lap's dwelling (a lower bound on the lap) per update.
+"""
+
+import resource
+import statistics
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from companion.northfinding.methods import estimate_heading
+from companion.domain.dwell import Dwell
+from companion.northfinding.dwell_stats import summarise_dwells
+
+REPEATS = 5
+
+
+def run_bench(rig, accel_model, schedule, pipeline, method: str, latitude_deg: float, laps: int) -> list[dict]:
+    """Rows of the table: {what, measured, unit, budget, margin}."""
+    rate = rig.imu.sample_rate_hz
+    n = max(2, int(round(schedule.dwell_s * rate)))
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    block = rig.imu.acquire(n)
+    cpu_per_sample_s = (time.process_time() - cpu0) / n
+    wall_s = time.perf_counter() - wall0
+    dev = np.diff(block.t_s) - 1.0 / rate
+    dwell = Dwell(0, 0, 0.0, block.t_s, block.gyro_dps, block.accel_mps2, block.temp_c)
+    ours_s = _median_time(lambda: summarise_dwells([dwell], accel_model))
+    paper_s = _median_time(lambda: summarise_dwells([dwell], accel_model, pipeline))
+    one = summarise_dwells([dwell], accel_model, pipeline if method == "paper" else None)[0]
+    stats = []
+    for lap in range(laps):
+        for position, yaw in enumerate(schedule.yaw_deg):
+            k = lap * len(schedule.yaw_deg) + position
+            shift = k * (schedule.dwell_s + 5.0)
+            summary = replace(one.summary, lap=lap, position=position, yaw_deg=float(yaw), t_mid_s=one.summary.t_mid_s + shift)
+            stats.append(replace(one, lap=lap, position=position, yaw_deg=float(yaw), t_first_s=one.t_first_s + shift,
+                                 t_last_s=one.t_last_s + shift, summary=summary))
+    update_s = _median_time(lambda: estimate_heading(method, stats, latitude_deg, accel_model, pipeline), repeats=1)
+    lap_dwell_s = schedule.dwell_s * len(schedule.yaw_deg)
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return [
+        _row(f"sampling loop, CPU per sample ({rig.kind} rig, {rate:g} Hz, {n} samples in {wall_s:.2f} s wall)",
+             cpu_per_sample_s * 1e3, "ms", 1e3 / rate),
+        {"what": "sampling jitter: s.d. / largest deviation of the sample spacing from 1 / rate", "measured": f"{np.std(dev) * 1e3:.3f} / {np.max(np.abs(dev)) * 1e3:.3f}",
+         "unit": "ms", "budget": f"{1e3 / rate:.3g}", "margin": ""},
+        _row(f"per-dwell statistics, ours ({n} samples)", ours_s * 1e3, "ms", schedule.dwell_s * 1e3),
+        _row(f"per-dwell statistics with the paper's Figure 2 chain ({n} samples)", paper_s * 1e3, "ms", schedule.dwell_s * 1e3),
+        _row(f"estimator update after lap {laps} ({method}, {len(stats)} dwells)", update_s * 1e3, "ms", lap_dwell_s * 1e3),
+        {"what": "peak RSS of this process", "measured": f"{rss_mb:.0f}", "unit": "MB", "budget": "", "margin": ""},
+    ]
+
+
+def format_table(rows: list[dict]) -> str:
+    lines = ["| what | measured | unit | real-time budget | margin |", "|---|---:|---|---:|---:|"]
+    lines += [f"| {r['what']} | {r['measured']} | {r['unit']} | {r['budget']} | {r['margin']} |" for r in rows]
+    return "\n".join(lines)
+
+
+def _row(what: str, measured: float, unit: str, budget: float) -> dict:
+    return {"what": what, "measured": f"{measured:.3g}", "unit": unit, "budget": f"{budget:.3g}",
+            "margin": f"{budget / measured:.0f}x" if measured > 0 else "--"}
+
+
+def _median_time(fn, repeats: int = REPEATS) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)

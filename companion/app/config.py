@@ -1,0 +1,169 @@
+"""Service configuration: typed dataclasses, validated when loaded from YAML; errors name file and key.
+
+Nothing has a silent default where a guess would be wrong: the site latitude is required.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from companion.domain.exceptions import ConfigError
+from companion.northfinding.earth_rate import latitude_problem
+from companion.northfinding.position_pipeline import PaperPipelineParams
+from companion.procedure.schedule import (
+    PAPER_DWELL_S,
+    Schedule,
+    ordered_schedule,
+    paper_schedule,
+)
+from companion.domain.shipped import shipped_config_dir
+from companion.domain.yaml_fields import Fields, load_yaml_mapping
+
+METHODS = ("paper", "kalman")
+SCHEDULES = ("paper", "ordered")
+HARDWARE = ("sim", "emulated", "pi")
+MAX_LAPS = 10000
+
+
+@dataclass(frozen=True)
+class ProcedureConfig:
+    """laps is the most the run records; it stops earlier once the method's sigma is below
+    target_sigma_deg (when set) or the acquisition has lasted time_limit_s (when set)."""
+
+    laps: int
+    schedule: Schedule
+    method: str
+    settle_s: float
+    release_coils_when_dwelling: bool
+    target_sigma_deg: float | None = None
+    time_limit_s: float | None = None
+    yaw_approach_steps: int = 16
+    """How far a yaw move that ends going negative overshoots before its positive approach: more than the
+    gear train's backlash, or the backlash is not taken up and the heading depends on the previous move."""
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """latitude_deg None (`site.latitude_deg: null`, hardware pi only) means: from the autopilot's origin."""
+
+    source: Path
+    latitude_deg: float | None
+    procedure: ProcedureConfig
+    pipeline: PaperPipelineParams
+    accel_calibration: Path | None
+    recordings_dir: Path
+    hardware: str
+    simulation: object | None
+    rig: object | None = None
+    service: object | None = None
+    simulated_autopilot: object | None = None
+
+
+def default_config_path() -> Path:
+    return shipped_config_dir() / "sim.yaml"
+
+
+def load_config(path=None) -> ServiceConfig:
+    path = Path(path) if path is not None else default_config_path()
+    root = Fields(load_yaml_mapping(path), str(path))
+    site = root.section("site")
+    hardware_name = root.raw("hardware", None)
+    if site.raw("latitude_deg") is None and hardware_name == "pi":
+        latitude = None
+    else:
+        latitude = site.number("latitude_deg")
+        problem = latitude_problem(latitude)
+        if problem is not None:
+            raise site.error("latitude_deg", problem)
+    site.reject_unknown()
+    pr = root.section("procedure")
+    schedule_name = pr.text("schedule", choices=SCHEDULES)
+    if schedule_name == "paper":
+        schedule = paper_schedule(pr.number("dwell_s", PAPER_DWELL_S, positive=True))
+    else:
+        noise = pr.section("schedule_noise")
+        schedule = ordered_schedule(noise.number("white_noise_dps_rthz", positive=True), noise.number("bias_instability_dps", positive=True))
+        noise.reject_unknown()
+        if pr.has("dwell_s"):
+            raise pr.error("dwell_s", "the ordered schedule sets its own dwell from schedule_noise; remove dwell_s")
+    target = pr.raw("target_sigma_deg", None)
+    limit = pr.raw("time_limit_s", None)
+    procedure = ProcedureConfig(
+        laps=pr.integer("laps", min_value=1, max_value=MAX_LAPS),
+        schedule=schedule,
+        method=pr.text("method", choices=METHODS),
+        settle_s=pr.number("settle_s", 1.0, min_value=0.0),
+        release_coils_when_dwelling=pr.boolean("release_coils_when_dwelling", True),
+        yaw_approach_steps=pr.integer("yaw_approach_steps", 16, min_value=1, max_value=512),
+        target_sigma_deg=None if target is None else pr.number("target_sigma_deg", positive=True, max_value=180.0),
+        time_limit_s=None if limit is None else pr.number("time_limit_s", positive=True),
+    )
+    pr.reject_unknown()
+    pipeline = _pipeline(root.section("pipeline", {}))
+    calib = root.raw("accel_calibration", None)
+    if calib is not None and not isinstance(calib, str):
+        raise root.error("accel_calibration", f"must be a file path or null, got {calib!r}")
+    hardware = root.text("hardware", choices=HARDWARE)
+    simulation = None
+    rig = None
+    if hardware in ("sim", "emulated"):
+        from companion.sim.scenario import samples_per_position_problem, scenario_from_fields
+
+        simulation = scenario_from_fields(root.section("simulation"), latitude)
+        problem = samples_per_position_problem(schedule.dwell_s, simulation.sample_rate_hz)
+        if problem is not None:
+            raise root.error("simulation.sample_rate_hz", f"with the schedule's dwell: {problem}")
+    else:
+        root.raw("simulation", None)
+    if hardware in ("emulated", "pi"):
+        from companion.hardware.settings import rig_settings_from_fields
+
+        rig = rig_settings_from_fields(root.section("pi"))
+    else:
+        root.raw("pi", None)
+    from companion.service.settings import service_settings_from_fields
+
+    service = service_settings_from_fields(root.section("service"))
+    if simulation is not None and service.link != "sim" and not simulation.real_time:
+        raise root.error("simulation", f"service.link {service.link!r} is a real autopilot, which keeps wall time: set simulation.real_time: true")
+    simulated_autopilot = None
+    if service.link == "sim":
+        from companion.sim.autopilot import sim_autopilot_config_from_fields
+
+        simulated_autopilot = sim_autopilot_config_from_fields(root.section("simulated_autopilot", {}))
+    else:
+        root.raw("simulated_autopilot", None)
+    config = ServiceConfig(
+        source=path,
+        latitude_deg=latitude,
+        procedure=procedure,
+        pipeline=pipeline,
+        accel_calibration=Path(calib) if calib else None,
+        recordings_dir=Path(root.text("recordings_dir")),
+        hardware=hardware,
+        simulation=simulation,
+        rig=rig,
+        service=service,
+        simulated_autopilot=simulated_autopilot,
+    )
+    root.reject_unknown()
+    return config
+
+
+def _pipeline(f: Fields) -> PaperPipelineParams:
+    d = PaperPipelineParams()
+    try:
+        params = PaperPipelineParams(
+            q_acceleration=f.number("q_acceleration", d.q_acceleration, positive=True),
+            q_gyro_rate=f.number("q_gyro_rate", d.q_gyro_rate, positive=True),
+            q_accel_rate=f.number("q_accel_rate", d.q_accel_rate, positive=True),
+            n_bins=f.integer("n_bins", d.n_bins, min_value=1, max_value=100000),
+            gamma=f.number("gamma", d.gamma, min_value=0.0, max_value=1.0),
+            accel_rate_limit_dps=f.number("accel_rate_limit_dps", d.accel_rate_limit_dps, positive=True),
+            fusion_weights=f.vector("fusion_weights", 4, d.fusion_weights),
+            window_dps=f.number("window_dps", d.window_dps, positive=True),
+            min_points_per_half=f.integer("min_points_per_half", d.min_points_per_half, min_value=1, max_value=9),
+        )
+    except ValueError as exc:
+        raise ConfigError(f"{f.where}: {f.prefix}: {exc}") from None
+    f.reject_unknown()
+    return params

@@ -1,0 +1,164 @@
+"""Typed reading of YAML mappings: every error names the file and the dotted key."""
+
+import math
+from pathlib import Path
+
+import yaml
+
+from companion.domain.exceptions import ConfigError
+
+_MISSING = object()
+
+
+class DuplicateKeyError(yaml.YAMLError):
+    """A mapping has the same key twice: PyYAML would keep the last one silently."""
+
+    def __init__(self, key, line: int, first_line: int):
+        super().__init__(f"line {line}: duplicate key {key!r} (first at line {first_line})")
+
+
+class UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses duplicate mapping keys (`site:` twice in a config is an error
+    naming the key and both lines, not the second one winning). Merge keys (<<) keep their meaning."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            first_line: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    seen = first_line.get(key)
+                except TypeError:
+                    continue
+                line = key_node.start_mark.line + 1
+                if seen is not None:
+                    raise DuplicateKeyError(key, line, seen)
+                first_line[key] = line
+        return super().construct_mapping(node, deep)
+
+
+def safe_load_unique(text: str):
+    """yaml.safe_load, but a duplicate key raises DuplicateKeyError (a yaml.YAMLError)."""
+    return yaml.load(text, Loader=UniqueKeyLoader)
+
+
+def load_yaml_mapping(path) -> dict:
+    """Load a YAML file whose top level must be a mapping."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    try:
+        data = safe_load_unique(text)
+    except DuplicateKeyError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
+    return data
+
+
+class Fields:
+    """A view of one YAML mapping at a dotted key path, for typed access with named errors."""
+
+    def __init__(self, data, where: str, prefix: str = ""):
+        if not isinstance(data, dict):
+            raise ConfigError(f"{where}: {prefix or 'top level'} must be a mapping, got {type(data).__name__}")
+        self.data = data
+        self.where = where
+        self.prefix = prefix
+        self._used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.prefix}.{name}" if self.prefix else name
+
+    def error(self, name: str, message: str) -> ConfigError:
+        return ConfigError(f"{self.where}: {self.key(name)}: {message}")
+
+    def raw(self, name: str, default=_MISSING):
+        self._used.add(name)
+        if name not in self.data or self.data[name] is None:
+            if default is _MISSING:
+                raise ConfigError(f"{self.where}: missing key {self.key(name)}")
+            return default
+        return self.data[name]
+
+    def has(self, name: str) -> bool:
+        return name in self.data and self.data[name] is not None
+
+    def section(self, name: str, default=_MISSING) -> "Fields":
+        value = self.raw(name, default)
+        return Fields(value, self.where, self.key(name))
+
+    def number(self, name: str, default=_MISSING, *, min_value=None, max_value=None, positive=False) -> float:
+        v = self.raw(name, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise self.error(name, f"must be a finite number, got {v!r}")
+        if positive and v <= 0:
+            raise self.error(name, f"must be positive, got {v!r}")
+        if min_value is not None and v < min_value:
+            raise self.error(name, f"must be >= {min_value}, got {v!r}")
+        if max_value is not None and v > max_value:
+            raise self.error(name, f"must be <= {max_value}, got {v!r}")
+        return float(v)
+
+    def integer(self, name: str, default=_MISSING, *, min_value=None, max_value=None) -> int:
+        v = self.raw(name, default)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self.error(name, f"must be an integer, got {v!r}")
+        if min_value is not None and v < min_value:
+            raise self.error(name, f"must be >= {min_value}, got {v!r}")
+        if max_value is not None and v > max_value:
+            raise self.error(name, f"must be <= {max_value}, got {v!r}")
+        return int(v)
+
+    def boolean(self, name: str, default=_MISSING) -> bool:
+        v = self.raw(name, default)
+        if not isinstance(v, bool):
+            raise self.error(name, f"must be true or false, got {v!r}")
+        return v
+
+    def text(self, name: str, default=_MISSING, choices=None) -> str:
+        v = self.raw(name, default)
+        if not isinstance(v, str):
+            raise self.error(name, f"must be text, got {v!r}")
+        if choices is not None and v not in choices:
+            raise self.error(name, f"must be one of {', '.join(choices)}, got {v!r}")
+        return v
+
+    def vector(self, name: str, length: int, default=_MISSING, *, min_value=None) -> tuple[float, ...]:
+        """A list of `length` finite numbers; a single number is repeated for every axis."""
+        v = self.raw(name, default)
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            v = [v] * length
+        if not isinstance(v, (list, tuple)) or len(v) != length:
+            raise self.error(name, f"must be a number or a list of {length} numbers, got {v!r}")
+        out = []
+        for i, x in enumerate(v):
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                raise self.error(name, f"element {i} must be a finite number, got {x!r}")
+            if min_value is not None and x < min_value:
+                raise self.error(name, f"element {i} must be >= {min_value}, got {x!r}")
+            out.append(float(x))
+        return tuple(out)
+
+    def expect_format(self, name: str, version: int) -> None:
+        """The `format` and `version` keys every file format of ours starts with."""
+        if self.text("format") != name:
+            raise self.error("format", f"expected {name!r}")
+        if self.integer("version") != version:
+            raise self.error("version", f"unsupported (this reader knows version {version})")
+
+    def reject_unknown(self) -> None:
+        """Raise on keys nobody read: a misspelt key is an error, never silently ignored."""
+        unknown = sorted(set(map(str, self.data)) - self._used)
+        if unknown:
+            raise ConfigError(f"{self.where}: unknown key(s) {', '.join(self.key(k) for k in unknown)}")

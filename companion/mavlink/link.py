@@ -1,0 +1,135 @@
+"""A MAVLink 2 connection through pymavlink with our dialect, optional signing, a telemetry log, and
+recovery from I/O errors (the run in progress is never lost to a link problem).
+
+Connection strings are pymavlink's: `udpin:HOST:PORT`, `udpout:HOST:PORT`, `tcp:HOST:PORT`,
+`/dev/ttyAMA0` (with `baud`), ... For TCP and serial pymavlink's autoreconnect is on; on any OSError
+the link is closed and reopened after `reopen_backoff_s`, while the service goes on.
+"""
+
+import logging
+import os
+import struct
+import time
+
+from companion.mavlink import dialect
+
+log = logging.getLogger(__name__)
+
+
+class MavlinkLink:
+    def __init__(self, url: str, source_system: int, source_component: int, signing_key: bytes | None = None, baud: int = 115200,
+                 reopen_backoff_s: float = 2.0, clock=None):
+        dialect.load()
+        os.environ["MAVLINK20"] = "1"
+        self.url = url
+        self.baud = baud
+        self.source_system = source_system
+        self.source_component = source_component
+        self.signing_key = signing_key
+        self.reopen_backoff_s = reopen_backoff_s
+        self.clock = clock
+        self.conn = None
+        self.down_since_s: float | None = None
+        self.errors = 0
+        self.unsigned_rejected = 0
+        self._tlog = None
+        self._open()
+
+    def _open(self) -> None:
+        from pymavlink import mavutil
+
+        self.conn = mavutil.mavlink_connection(self.url, baud=self.baud, source_system=self.source_system,
+                                               source_component=self.source_component, dialect=dialect.DIALECT, autoreconnect=True)
+        if self.signing_key is not None:
+            def refuse_unsigned(mav, msg_id):
+                self.unsigned_rejected += 1
+                return False
+
+            self.conn.setup_signing(self.signing_key, sign_outgoing=True, allow_unsigned_callback=refuse_unsigned)
+        self.down_since_s = None
+
+    @property
+    def mav(self):
+        return self.conn.mav
+
+    @property
+    def bound_port(self) -> int | None:
+        port = getattr(self.conn, "port", None)
+        try:
+            return port.getsockname()[1]
+        except (AttributeError, OSError):
+            return None
+
+    def set_source_system(self, sysid: int) -> None:
+        self.source_system = sysid
+        self.conn.mav.srcSystem = sysid
+
+    def _failed(self, exc: OSError) -> None:
+        self.errors += 1
+        now = self.clock.monotonic_s() if self.clock is not None else 0.0
+        if self.down_since_s is None:
+            log.warning("MAVLink %s: %s; will reopen", self.url, exc)
+            self.down_since_s = now
+        elif now - self.down_since_s >= self.reopen_backoff_s:
+            try:
+                self.conn.close()
+            except OSError:
+                pass
+            try:
+                self._open()
+                log.info("MAVLink %s reopened", self.url)
+            except OSError as again:
+                log.warning("MAVLink %s: reopen failed: %s", self.url, again)
+                self.down_since_s = now
+
+    def start_tlog(self, path) -> None:
+        """Log every message received and sent to `path` in pymavlink's .tlog format (8-byte big-endian
+        microseconds since the Unix epoch, then the raw MAVLink packet), readable by MAVExplorer and
+        mavutil.mavlink_connection(path)."""
+        self.stop_tlog()
+        self._tlog = open(path, "ab")
+
+    def stop_tlog(self) -> None:
+        if self._tlog is not None:
+            self._tlog.flush()
+            os.fsync(self._tlog.fileno())
+            self._tlog.close()
+            self._tlog = None
+
+    def _log(self, msg) -> None:
+        if self._tlog is not None:
+            buf = msg.get_msgbuf()
+            if buf:
+                self._tlog.write(struct.pack(">Q", int(time.time() * 1e6)) + bytes(buf))
+
+    def receive(self, limit: int = 500) -> list:
+        """Every message waiting now (non-blocking), bad data dropped."""
+        out = []
+        try:
+            for _ in range(limit):
+                msg = self.conn.recv_msg()
+                if msg is None:
+                    break
+                if msg.get_type() == "BAD_DATA":
+                    continue
+                self._log(msg)
+                out.append(msg)
+        except OSError as exc:
+            self._failed(exc)
+        return out
+
+    def send(self, msg) -> bool:
+        try:
+            self.conn.mav.send(msg)
+            self._log(msg)
+            return True
+        except OSError as exc:
+            self._failed(exc)
+            return False
+
+    def close(self) -> None:
+        self.stop_tlog()
+        try:
+            self.conn.close()
+        except OSError:
+            pass

@@ -1,0 +1,82 @@
+"""The real drivers on register-level emulations of the rig's devices, over one SimWorld.
+
+`hardware: emulated` in the config runs the service through companion/hardware exactly as on the Pi
+(driver init sequences, burst reads, 20-bit assembly, coil sequences, the fixed-rate sampling loop),
+with the simulator's physics behind the registers, in virtual time.
+"""
+
+from dataclasses import dataclass
+
+from companion.hardware.axes import mounting_matrix
+from companion.hardware.rig import HardwareRig, RigBuses, open_rig
+from companion.hardware.settings import RigSettings
+from companion.sim.emulated_devices import (
+    EmulatedAdxl355,
+    EmulatedInputLineRequest,
+    EmulatedLineRequest,
+    EmulatedMpu9250,
+    PhysicsSource,
+)
+from companion.sim.noise_profile import NoiseProfile
+from companion.sim.scenario import SimScenario
+from companion.sim.world import SimWorld
+
+
+@dataclass
+class EmulatedRig:
+    world: SimWorld
+    mpu: EmulatedMpu9250
+    adxl: EmulatedAdxl355
+    lines: tuple[EmulatedLineRequest, EmulatedLineRequest, EmulatedLineRequest]
+    rig: HardwareRig
+
+
+def emulated_buses(world: SimWorld, settings: RigSettings):
+    source = PhysicsSource(world, 1.0 / settings.sample_rate_hz)
+    mpu = EmulatedMpu9250(source, mounting_matrix(settings.gyro.axes), settings.gyro.address)
+    adxl = EmulatedAdxl355(source, mounting_matrix(settings.accel.axes), settings.accel.i2c_address)
+    motors = (world.roll, world.pitch, world.yaw)
+    wirings = (settings.roll, settings.pitch, settings.yaw)
+    for motor, w in zip(motors, wirings):
+        if motor.spec.steps_per_rev != w.steps_per_rev:
+            raise ValueError(f"{w.name}: wiring has {w.steps_per_rev} steps per turn, the simulated stage {motor.spec.steps_per_rev}")
+    lines = tuple(EmulatedLineRequest(w.lines, w.mode, m, w.states_per_step) for m, w in zip(motors, wirings))
+    i2c = _SharedI2c(mpu, adxl) if settings.accel.transport == "i2c" and settings.accel.i2c_bus == settings.gyro.i2c_bus else mpu
+    switches = {}
+    for name, wiring, _ in settings.home_switches:
+        if name not in world.home_switches:
+            raise ValueError(f"pi.steppers.{name}.home_switch is configured, but simulation.home_switches has no {name} switch to emulate")
+        switches[name] = EmulatedInputLineRequest(wiring.line, world.home_switches[name], wiring.active_low)
+    return mpu, adxl, lines, RigBuses(i2c, adxl, *lines, home_switches=switches)
+
+
+class _SharedI2c:
+    """One I2C bus with both devices on it, dispatching by address."""
+
+    def __init__(self, *devices):
+        self._devices = devices
+
+    def _dev(self, address):
+        for d in self._devices:
+            if getattr(d, "address", getattr(d, "i2c_address", None)) == address:
+                return d
+        import errno
+
+        raise OSError(errno.EREMOTEIO, f"no ACK from 0x{address:02X}")
+
+    def read_byte_data(self, address, reg):
+        return self._dev(address).read_byte_data(address, reg)
+
+    def write_byte_data(self, address, reg, value):
+        return self._dev(address).write_byte_data(address, reg, value)
+
+    def read_i2c_block_data(self, address, reg, length):
+        return self._dev(address).read_i2c_block_data(address, reg, length)
+
+
+def build_emulated_rig(scenario: SimScenario, settings: RigSettings, profile: NoiseProfile | None = None, open_devices: bool = True,
+                       base_heading=None) -> EmulatedRig:
+    world = SimWorld(scenario, profile, stepper_time=False, base_heading=base_heading)
+    mpu, adxl, lines, buses = emulated_buses(world, settings)
+    rig = open_rig(settings, buses, world.clock, open_devices=open_devices)
+    return EmulatedRig(world, mpu, adxl, lines, rig)

@@ -1,0 +1,117 @@
+"""Monte-Carlo over fresh simulations with known truth: the honest k-lap accuracy of a method.
+
+Each run is an independent simulated rig (its own seed: unit constants, noise, everything), leveled and
+recorded for K laps in memory; the method's estimate after the first k laps (in time order, as a user
+would stop after k laps) is compared with the truth, for k = 1..K.
+"""
+
+from dataclasses import dataclass, replace
+from multiprocessing import get_context
+
+import numpy as np
+
+from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.exceptions import MethodInputError
+from companion.northfinding.circular import wrap_180
+from companion.domain.dwell import Dwell
+from companion.northfinding.earth_rate import horizontal_earth_rate_dps
+from companion.northfinding.kalman_method import estimate_kalman
+from companion.northfinding.lap_subsets import paper_k_lap_estimates
+from companion.northfinding.paper_method import estimate_paper, position_matrix
+from companion.procedure.acquisition import DwellCollector, record_laps
+from companion.procedure.leveling import level_turntable
+from companion.procedure.schedule import Schedule, paper_schedule
+from companion.sim.noise_profile import NoiseProfile, load_noise_profile
+from companion.sim.rig import build_sim_rig
+from companion.sim.scenario import SimScenario
+
+
+@dataclass(frozen=True)
+class MonteCarloSpec:
+    scenario: SimScenario
+    laps: int
+    runs: int
+    schedule: Schedule = paper_schedule()
+    first_seed: int = 1000
+    methods: tuple[str, ...] = ("paper",)
+    profile: NoiseProfile | None = None
+
+
+def simulate_dwells(scenario: SimScenario, laps: int, schedule: Schedule, profile: NoiseProfile | None = None) -> tuple[list[Dwell], float, float]:
+    """(dwells, truth heading, lap duration s) of one freshly simulated run."""
+    rig = build_sim_rig(scenario, profile=profile)
+    level_turntable(rig.turntable, rig.imu, load_accel_calibration())
+    rig.turntable.move_yaw_to(0.0)
+    truth = rig.world.sensor_heading_deg()
+    rec = DwellCollector()
+    t0 = rig.clock.monotonic_s()
+    record_laps(rig.turntable, rig.imu, schedule, laps, rec, t0)
+    return rec.dwells, truth, (rig.clock.monotonic_s() - t0) / laps
+
+
+def paper_errors_by_laps(dwells: list[Dwell], truth_deg: float, latitude_deg: float, laps: int) -> np.ndarray:
+    """Error (deg) of the paper method's estimate from the first k laps, k = 1..laps; NaN where it gives none."""
+    try:
+        result = estimate_paper(dwells, latitude_deg, load_accel_calibration(), bootstrap_resamples=0)
+    except MethodInputError:
+        return np.full(laps, np.nan)
+    x = position_matrix(result)
+    amplitude = horizontal_earth_rate_dps(latitude_deg)
+    est = np.array([paper_k_lap_estimates(x[None, :k], amplitude)[0] for k in range(1, laps + 1)])
+    return wrap_180(est - truth_deg)
+
+
+def kalman_errors_by_laps(dwells: list[Dwell], truth_deg: float, latitude_deg: float, laps: int,
+                          g_sensitivity_dps_per_g: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(error, sigma) in deg of our method's estimate after laps 1..laps (one filter pass gives them all)."""
+    try:
+        r = estimate_kalman(dwells, latitude_deg, load_accel_calibration(), g_sensitivity_dps_per_g)
+    except MethodInputError:
+        return np.full(laps, np.nan), np.full(laps, np.nan)
+    err = np.full(laps, np.nan)
+    sig = np.full(laps, np.nan)
+    n = min(laps, len(r.heading_after_lap_deg))
+    err[:n] = wrap_180(np.asarray(r.heading_after_lap_deg[:n]) - truth_deg)
+    sig[:n] = r.sigma_after_lap_deg[:n]
+    return err, sig
+
+
+def _one_run(args):
+    spec, i = args
+    scenario = replace(spec.scenario, seed=spec.first_seed + i)
+    dwells, truth, lap_s = simulate_dwells(scenario, spec.laps, spec.schedule, spec.profile)
+    out = {}
+    for m in spec.methods:
+        if m == "paper":
+            out[m] = (paper_errors_by_laps(dwells, truth, scenario.latitude_deg, spec.laps), np.full(spec.laps, np.nan))
+        elif m == "kalman":
+            g = (spec.profile or load_noise_profile(scenario.profile)).gyro.g_sensitivity_sd_dps_per_g
+            out[m] = kalman_errors_by_laps(dwells, truth, scenario.latitude_deg, spec.laps, g)
+        else:
+            raise ValueError(f"unknown method {m!r}")
+    return out, lap_s
+
+
+def monte_carlo(spec: MonteCarloSpec, processes: int = 2, on_run=None) -> tuple[dict, float]:
+    """{method: (errors (runs, laps), sigmas (runs, laps))} and the mean lap duration (s)."""
+    jobs = [(spec, i) for i in range(spec.runs)]
+    out = []
+    if processes > 1:
+        with get_context("spawn").Pool(processes) as pool:
+            for k, r in enumerate(pool.imap(_one_run, jobs)):
+                out.append(r)
+                if on_run:
+                    on_run(k + 1)
+    else:
+        for k, job in enumerate(jobs):
+            out.append(_one_run(job))
+            if on_run:
+                on_run(k + 1)
+    lap_s = float(np.mean([s for _, s in out]))
+    return {m: (np.stack([o[m][0] for o, _ in out]), np.stack([o[m][1] for o, _ in out])) for m in spec.methods}, lap_s
+
+
+def monte_carlo_paper(spec: MonteCarloSpec, processes: int = 2, on_run=None) -> tuple[np.ndarray, float]:
+    """errors (runs, laps) of the paper method and the mean lap duration (s)."""
+    res, lap_s = monte_carlo(replace(spec, methods=("paper",)), processes, on_run)
+    return res["paper"][0], lap_s

@@ -1,0 +1,124 @@
+"""Sensor noise profiles (YAML in config/noise-profiles/): the error model of the simulated gyro and accelerometer.
+
+Conventions: white noise as a density (deg/s/sqrt(Hz) == deg/sqrt(s), the angle random walk N, equal to
+the Allan deviation at tau = 1 s); bias instability as the Allan-deviation floor value (IEEE Std 952's B
+is this floor divided by 0.664); rate random walk K in deg/s/sqrt(s) (Allan deviation K sqrt(tau/3)).
+Per-unit constants (initial bias, scale factor, misalignment, g-sensitivity) are maxima from which each
+simulated unit draws its own values, uniformly, with the seed.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from companion.domain.exceptions import ConfigError
+from companion.domain.shipped import shipped_config_dir
+from companion.domain.yaml_fields import Fields, load_yaml_mapping
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class GyroNoise:
+    lsb_per_dps: float | None
+    range_dps: float
+    initial_bias_max_dps: float
+    white_noise_dps_rthz: Vec3
+    bias_instability_dps: Vec3
+    rate_random_walk_dps_rts: Vec3
+    temp_coefficient_dps_per_c: Vec3
+    scale_factor_error_max: float
+    misalignment_max_rad: float
+    g_sensitivity_max_dps_per_g: float
+    outlier_probability: float
+    outlier_magnitude_dps: float
+    vibration_noise_dps: float
+
+    @property
+    def g_sensitivity_sd_dps_per_g(self) -> float:
+        """S.d. of the per-unit g-sensitivity draw (uniform within +-max, world.py): what a recording states."""
+        return float(self.g_sensitivity_max_dps_per_g / np.sqrt(3.0))
+
+
+@dataclass(frozen=True)
+class AccelNoise:
+    lsb_per_g: float | None
+    range_g: float
+    white_noise_mps2_rthz: Vec3
+    bias_instability_mps2: Vec3
+    random_walk_mps2_rts: Vec3
+    vibration_noise_mps2: float
+
+
+@dataclass(frozen=True)
+class NoiseProfile:
+    name: str
+    description: str
+    gyro: GyroNoise
+    accel: AccelNoise
+    temperature_sensor_noise_c: float
+
+
+def profile_path(name_or_path) -> Path:
+    """A profile by name (shipped config/noise-profiles/NAME.yaml) or by file path."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        return p
+    candidate = shipped_config_dir() / "noise-profiles" / f"{name_or_path}.yaml"
+    if not candidate.is_file():
+        known = sorted(x.stem for x in (shipped_config_dir() / "noise-profiles").glob("*.yaml"))
+        raise ConfigError(f"unknown noise profile {name_or_path!r}; shipped profiles: {', '.join(known)}")
+    return candidate
+
+
+def available_profiles() -> list[str]:
+    return sorted(x.stem for x in (shipped_config_dir() / "noise-profiles").glob("*.yaml"))
+
+
+def load_noise_profile(name_or_path) -> NoiseProfile:
+    path = profile_path(name_or_path)
+    root = Fields(load_yaml_mapping(path), str(path))
+    g = root.section("gyro")
+    gyro = GyroNoise(
+        lsb_per_dps=_optional_positive(g, "lsb_per_dps"),
+        range_dps=g.number("range_dps", positive=True),
+        initial_bias_max_dps=g.number("initial_bias_max_dps", min_value=0.0),
+        white_noise_dps_rthz=g.vector("white_noise_dps_rthz", 3, min_value=0.0),
+        bias_instability_dps=g.vector("bias_instability_dps", 3, min_value=0.0),
+        rate_random_walk_dps_rts=g.vector("rate_random_walk_dps_rts", 3, min_value=0.0),
+        temp_coefficient_dps_per_c=g.vector("temp_coefficient_dps_per_c", 3),
+        scale_factor_error_max=g.number("scale_factor_error_max", min_value=0.0, max_value=0.5),
+        misalignment_max_rad=g.number("misalignment_max_rad", min_value=0.0, max_value=0.1),
+        g_sensitivity_max_dps_per_g=g.number("g_sensitivity_max_dps_per_g", min_value=0.0),
+        outlier_probability=g.number("outlier_probability", min_value=0.0, max_value=0.1),
+        outlier_magnitude_dps=g.number("outlier_magnitude_dps", min_value=0.0),
+        vibration_noise_dps=g.number("vibration_noise_dps", min_value=0.0),
+    )
+    g.reject_unknown()
+    a = root.section("accel")
+    accel = AccelNoise(
+        lsb_per_g=_optional_positive(a, "lsb_per_g"),
+        range_g=a.number("range_g", positive=True),
+        white_noise_mps2_rthz=a.vector("white_noise_mps2_rthz", 3, min_value=0.0),
+        bias_instability_mps2=a.vector("bias_instability_mps2", 3, min_value=0.0),
+        random_walk_mps2_rts=a.vector("random_walk_mps2_rts", 3, min_value=0.0),
+        vibration_noise_mps2=a.number("vibration_noise_mps2", min_value=0.0),
+    )
+    a.reject_unknown()
+    profile = NoiseProfile(
+        name=root.text("name"),
+        description=root.text("description", ""),
+        gyro=gyro,
+        accel=accel,
+        temperature_sensor_noise_c=root.number("temperature_sensor_noise_c", min_value=0.0),
+    )
+    root.raw("sources", [])
+    root.reject_unknown()
+    return profile
+
+
+def _optional_positive(f: Fields, name: str) -> float | None:
+    if f.raw(name, None) is None:
+        return None
+    return f.number(name, positive=True)

@@ -1,0 +1,133 @@
+"""What a simulation run looks like: site, truth, mechanics, temperature, vehicle and seed."""
+
+from dataclasses import dataclass, field
+
+from companion.sim.home_switch import SimHomeSwitchSpec
+from companion.sim.temperature import TemperatureProfile
+from companion.sim.vehicle_motion import VehicleMotionSpec
+
+MAX_SAMPLE_RATE_HZ = 4000.0
+MAX_MISSED_STEP_PROBABILITY = 0.5
+MAX_SEED = 2**63 - 1
+MAX_SAMPLES_PER_POSITION = 2_000_000
+"""The simulator makes a dwell's samples at once, about 750 bytes each while it does: 2 million (the
+paper's 2-hour Allan record at up to 250 Hz) is about 1.5 GB; beyond that a typo such as
+--sample-rate 1e9 would exhaust memory instead of simulating."""
+
+
+def samples_per_position_problem(dwell_s: float, sample_rate_hz: float) -> str | None:
+    """Why a dwell of dwell_s at sample_rate_hz cannot be simulated (None if it can)."""
+    n = dwell_s * sample_rate_hz
+    if n < 2:
+        return f"{dwell_s:g} s at {sample_rate_hz:g} Hz gives {n:.3g} samples per position; at least 2 are needed"
+    if n > MAX_SAMPLES_PER_POSITION:
+        return (f"{dwell_s:g} s at {sample_rate_hz:g} Hz is {n:,.0f} samples per position; the simulator holds at most "
+                f"{MAX_SAMPLES_PER_POSITION:,} (about 1.5 GB)")
+    return None
+
+
+@dataclass(frozen=True)
+class SimScenario:
+    """Truth and conditions of one simulated rig.
+
+    true_heading_deg: heading of the turntable's yaw-0 mark: the sensor x axis (level) with the yaw stage
+      approached positively to index 0, the way every dwell and home are approached. With yaw backlash
+      the output shaft then lags the motor by the backlash, so the base's motor zero is that much further
+      clockwise (`home_lag_deg`).
+    base_tilt_deg: (roll, pitch) of the base mounting, so leveling is needed.
+    sensor_mount_tilt_deg: (roll, pitch) of the sensor on the yaw stage.
+    Gimbal order base -> roll stage -> pitch stage -> yaw stage -> sensor: once leveled at yaw 0,
+    the yaw axis stays vertical to within the leveling residual at every heading.
+    real_time: the clock also sleeps wall time (PacedClock), for use with a real MAVLink autopilot.
+    """
+
+    latitude_deg: float
+    true_heading_deg: float
+    profile: str = "datasheet-mpu9250"
+    seed: int = 0
+    sample_rate_hz: float = 100.0
+    base_tilt_deg: tuple[float, float] = (0.0, 0.0)
+    sensor_mount_tilt_deg: tuple[float, float] = (0.0, 0.0)
+    roll_pitch_steps_per_rev: int = 512
+    yaw_steps_per_rev: int = 2048
+    yaw_gear_ratio: float = 64.0
+    step_period_s: float = 0.01
+    yaw_backlash_steps: float = 0.0
+    roll_pitch_backlash_steps: float = 0.0
+    missed_step_probability: float = 0.0
+    temperature: TemperatureProfile = field(default_factory=TemperatureProfile)
+    vehicle: VehicleMotionSpec = field(default_factory=VehicleMotionSpec)
+    gyro_reference_temp_c: float = 25.0
+    real_time: bool = False
+    home_switches: tuple[tuple[str, SimHomeSwitchSpec], ...] = ()
+
+    @property
+    def home_lag_deg(self) -> float:
+        """How far the yaw output lags the motor after a positive approach (deg)."""
+        return 360.0 * self.yaw_backlash_steps / (self.yaw_steps_per_rev * self.yaw_gear_ratio / 64.0)
+
+
+def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
+    """Build a SimScenario from the `simulation:` section of a service config (companion.domain.yaml_fields.Fields)."""
+    t = f.section("temperature", {})
+    steps = t.raw("steps", [])
+    if not isinstance(steps, list) or not all(isinstance(s, (list, tuple)) and len(s) == 2 for s in steps):
+        raise t.error("steps", f"must be a list of [time_s, delta_c] pairs, got {steps!r}")
+    temperature = TemperatureProfile(
+        ambient_c=t.number("ambient_c", 25.0),
+        warmup_rise_c=t.number("warmup_rise_c", 0.0),
+        warmup_tau_s=t.number("warmup_tau_s", 900.0, positive=True),
+        drift_c_per_h=t.number("drift_c_per_h", 0.0),
+        steps=tuple((float(a), float(b)) for a, b in steps),
+        coil_heating_c=t.number("coil_heating_c", 0.0, min_value=0.0),
+        coil_heating_tau_s=t.number("coil_heating_tau_s", 300.0, positive=True),
+    )
+    t.reject_unknown()
+    v = f.section("vehicle", {})
+    vehicle = VehicleMotionSpec(
+        bobbing_amplitude_deg=v.vector("bobbing_amplitude_deg", 3, (0.0, 0.0, 0.0)),
+        bobbing_period_s=v.number("bobbing_period_s", 6.0, positive=True),
+        heave_amplitude_m=v.number("heave_amplitude_m", 0.0, min_value=0.0),
+        impulse_rate_per_h=v.number("impulse_rate_per_h", 0.0, min_value=0.0),
+        impulse_amplitude_deg=v.number("impulse_amplitude_deg", 0.5, min_value=0.0),
+        impulse_decay_s=v.number("impulse_decay_s", 3.0, positive=True),
+        impulse_period_s=v.number("impulse_period_s", 1.5, positive=True),
+        scripted_impulses_s=tuple(v.vector("scripted_impulses_s", len(v.raw("scripted_impulses_s", [])), ())),
+    )
+    v.reject_unknown()
+    hs = f.section("home_switches", {})
+    switches = []
+    for stage in ("roll", "pitch", "yaw"):
+        if hs.has(stage):
+            sw = hs.section(stage)
+            spr = 2048 if stage == "yaw" else 512
+            try:
+                switches.append((stage, SimHomeSwitchSpec(
+                    offset_steps=sw.integer("offset_steps", min_value=-spr, max_value=spr),
+                    window_steps=sw.number("window_steps", 30.0, min_value=1.0, max_value=spr / 4),
+                    repeatability_sd_steps=sw.number("repeatability_sd_steps", 0.1, min_value=0.0, max_value=0.49),
+                )))
+            except ValueError as exc:
+                raise sw.error("offset_steps", str(exc)) from None
+            sw.reject_unknown()
+    hs.reject_unknown()
+    scenario = SimScenario(
+        latitude_deg=latitude_deg,
+        true_heading_deg=f.number("true_heading_deg", min_value=0.0, max_value=360.0),
+        profile=f.text("profile"),
+        seed=f.integer("seed", min_value=0, max_value=MAX_SEED),
+        sample_rate_hz=f.number("sample_rate_hz", 100.0, positive=True, max_value=MAX_SAMPLE_RATE_HZ),
+        base_tilt_deg=f.vector("base_tilt_deg", 2, (0.0, 0.0)),
+        sensor_mount_tilt_deg=f.vector("sensor_mount_tilt_deg", 2, (0.0, 0.0)),
+        step_period_s=f.number("step_period_s", 0.01, positive=True),
+        yaw_backlash_steps=f.number("yaw_backlash_steps", 0.0, min_value=0.0),
+        yaw_gear_ratio=f.number("yaw_gear_ratio", 64.0, min_value=50.0, max_value=80.0),
+        roll_pitch_backlash_steps=f.number("roll_pitch_backlash_steps", 0.0, min_value=0.0),
+        missed_step_probability=f.number("missed_step_probability", 0.0, min_value=0.0, max_value=MAX_MISSED_STEP_PROBABILITY),
+        temperature=temperature,
+        vehicle=vehicle,
+        real_time=f.boolean("real_time", False),
+        home_switches=tuple(switches),
+    )
+    f.reject_unknown()
+    return scenario

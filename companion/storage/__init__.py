@@ -1,0 +1,1 @@
+"""Storage: recording format v1 and its journal, calibration files, durable writes, staged command output."""

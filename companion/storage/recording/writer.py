@@ -1,0 +1,181 @@
+"""Streaming writer of recording format v1: one position at a time, flushed and fsynced after each.
+
+A crash or power cut loses at most the position being written; the reader drops a truncated last line.
+"""
+
+import gzip
+import json
+import os
+import zlib
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from companion.storage.atomic_file import fsync_directory, write_text_atomic
+from companion.domain.exceptions import RecordingFormatError
+from companion.storage.recording.schema import (
+    COLUMNS,
+    MAX_INDEX,
+    META_FILE,
+    MISSING_FILE,
+    RESTARTS_FILE,
+    SAMPLES_FILE,
+    SAMPLES_FILE_GZ,
+    RecordingMeta,
+    index_out_of_range,
+)
+
+_ROW_FORMAT = "%.6f,%d,%d,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n"
+
+
+class RecordingWriter:
+    """Writes recording.yaml at open and one block of rows per dwell. Refuses to overwrite a recording."""
+
+    def __init__(self, directory, meta: RecordingMeta, compress: bool = False):
+        self.directory = Path(directory)
+        self.meta = meta
+        self.directory.mkdir(parents=True, exist_ok=True)
+        for name in (META_FILE, SAMPLES_FILE, SAMPLES_FILE_GZ):
+            if (self.directory / name).exists():
+                raise RecordingFormatError(f"{self.directory / name} exists: refusing to overwrite a recording")
+        write_text_atomic(self.directory / META_FILE, yaml.safe_dump(meta.to_yaml_dict(), sort_keys=False))
+        path = self.directory / (SAMPLES_FILE_GZ if compress else SAMPLES_FILE)
+        self._raw = open(path, "wb")
+        self._out = gzip.GzipFile(fileobj=self._raw, mode="wb", mtime=0) if compress else self._raw
+        self._write((",".join(COLUMNS) + "\n").encode())
+        fsync_directory(self.directory)
+        self._last_t = -np.inf
+        self._keys: set[tuple[int, int]] = set()
+        self.rows_written = 0
+
+    def write_dwell(self, lap: int, position: int, yaw_deg: float, t_s, gyro_dps, accel_mps2, temp_c) -> None:
+        """Append one dwell's samples (t_s (n,), gyro (n, 3), accel (n, 3), temp (n,)) and make them durable."""
+        t = np.asarray(t_s, dtype=float)
+        g = np.asarray(gyro_dps, dtype=float).reshape(-1, 3)
+        a = np.asarray(accel_mps2, dtype=float).reshape(-1, 3)
+        tc = np.asarray(temp_c, dtype=float).ravel()
+        n = t.shape[0]
+        if not (g.shape[0] == a.shape[0] == tc.shape[0] == n) or n == 0:
+            raise ValueError(f"lap {lap} position {position}: sample arrays must be non-empty and of one length")
+        _check_indices(lap, position)
+        if (lap, position) in self._keys:
+            raise ValueError(f"lap {lap} position {position} was already written")
+        if not (np.all(np.diff(t) > 0) and t[0] > self._last_t):
+            raise ValueError(f"lap {lap} position {position}: time stamps must increase")
+        block = np.column_stack([t, np.full(n, lap), np.full(n, position), np.full(n, yaw_deg), g, a, tc])
+        if not np.all(np.isfinite(block)):
+            raise ValueError(f"lap {lap} position {position}: samples contain NaN or inf")
+        self._write(((_ROW_FORMAT * n) % tuple(block.ravel().tolist())).encode())
+        self._sync()
+        self._keys.add((lap, position))
+        self._last_t = float(t[-1])
+        self.rows_written += n
+
+    @classmethod
+    def reopen(cls, directory) -> "RecordingWriter":
+        """Continue an existing recording (a resumed run): cut it back to its last complete position (a
+        crash can leave a partial line or a partial position), then append. Positions already written
+        are refused again."""
+        from companion.storage.recording.reader import read_recording
+
+        directory = Path(directory)
+        rec = read_recording(directory)
+        keep = rec.n_samples + 1
+        self = cls.__new__(cls)
+        self.directory = directory
+        self.meta = rec.meta
+        gz = (directory / SAMPLES_FILE_GZ).exists()
+        path = directory / (SAMPLES_FILE_GZ if gz else SAMPLES_FILE)
+        if gz:
+            with gzip.open(path, "rb") as f:
+                try:
+                    data = f.read()
+                except (EOFError, OSError, zlib.error):
+                    data = b""
+            kept = b"".join(data.splitlines(keepends=True)[:keep])
+            tmp = path.with_name(path.name + ".resume")
+            with open(tmp, "wb") as raw:
+                with gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) as z:
+                    z.write(kept)
+                raw.flush()
+                os.fsync(raw.fileno())
+            os.replace(tmp, path)
+            self._raw = open(path, "ab")
+            self._out = gzip.GzipFile(fileobj=self._raw, mode="wb", mtime=0)
+        else:
+            data = path.read_bytes()
+            offset = 0
+            for _ in range(keep):
+                nl = data.find(b"\n", offset)
+                if nl < 0:
+                    break
+                offset = nl + 1
+            with open(path, "r+b") as f:
+                f.truncate(offset)
+                os.fsync(f.fileno())
+            self._raw = open(path, "ab")
+            self._out = self._raw
+        fsync_directory(directory)
+        self._keys = {(d.lap, d.position) for d in rec.dwells()}
+        self._last_t = float(rec.t_s[-1]) if rec.n_samples else -np.inf
+        self.rows_written = rec.n_samples
+        with open(directory / RESTARTS_FILE, "a", encoding="utf-8") as f:
+            f.write(json.dumps({"after_t_s": self._last_t if rec.n_samples else 0.0}) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        return self
+
+    def write_missing(self, lap: int, position: int, yaw_deg: float, reason: str) -> None:
+        """Record durably that a scheduled position has no samples, and why (one JSON line in
+        missing-positions.jsonl; readers of format v1 that do not know the file lose nothing)."""
+        _check_indices(lap, position)
+        line = json.dumps({"lap": int(lap), "position": int(position), "yaw_deg": float(yaw_deg), "reason": str(reason)}) + "\n"
+        with open(self.directory / MISSING_FILE, "a", encoding="utf-8") as f:
+            f.write(line)
+            f.flush()
+            os.fsync(f.fileno())
+
+    def close(self) -> None:
+        if self._raw.closed:
+            return
+        if self._out is not self._raw:
+            self._out.close()
+        self._sync_raw()
+        self._raw.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _write(self, data: bytes) -> None:
+        self._out.write(data)
+
+    def _sync(self) -> None:
+        self._out.flush()
+        self._sync_raw()
+
+    def _sync_raw(self) -> None:
+        self._raw.flush()
+        os.fsync(self._raw.fileno())
+
+
+def _check_indices(lap: int, position: int) -> None:
+    if index_out_of_range([lap, position]).any():
+        raise ValueError(f"lap {lap!r} position {position!r}: lap and position must be whole numbers in 0..{MAX_INDEX}")
+
+
+class RecordingStore:
+    """The procedure's RecordingStore port (domain/ports.py) over one recording directory."""
+
+    def __init__(self, directory, compress: bool = False):
+        self.directory = Path(directory)
+        self.compress = compress
+
+    def create(self, header: dict) -> RecordingWriter:
+        return RecordingWriter(self.directory, RecordingMeta(**header), compress=self.compress)
+
+    def reopen(self) -> RecordingWriter:
+        return RecordingWriter.reopen(self.directory)

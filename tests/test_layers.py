@@ -1,0 +1,36 @@
+"""docs/architecture.md's picture of the layers is the import-linter contract in pyproject.toml."""
+
+import re
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def contract_rows() -> list[list[str]]:
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]
+    (layers,) = [c["layers"] for c in cfg["contracts"] if c["type"] == "layers"]
+    return [[m.strip().removeprefix("companion.") for m in row.split("|")] for row in layers]
+
+
+def picture_rows() -> list[list[str]]:
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    block = re.search(r"## Layers\n.*?```\n(.*?)```", doc, re.S).group(1)
+    rows, new_row = [], False
+    for line in block.splitlines():
+        if line.startswith("+"):
+            new_row = True
+        elif new_row:
+            rows.append([cell.split()[0] for cell in line.strip("|").split("|")])
+            new_row = False
+    return rows
+
+
+def test_the_picture_matches_the_layers_contract():
+    assert picture_rows() == contract_rows()
+
+
+def test_every_subpackage_is_in_a_layer():
+    placed = {m for row in contract_rows() for m in row}
+    packages = {p.parent.name for p in (ROOT / "companion").glob("*/__init__.py")}
+    assert packages == placed
