@@ -1,5 +1,6 @@
 # The real device drivers on emulated registers over the simulator: what `hardware: pi` runs, in virtual time.
 # Relative paths are taken from the current directory.
+version: 1                     # of this file's format (README "Configuration version")
 site:
   latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
 procedure:

@@ -1,5 +1,6 @@
 # The rig of Appendix A on a Raspberry Pi Zero 2 W (docs/hardware.md: wiring, buses, first calibration).
 # Relative paths are taken from the current directory.
+version: 1                     # of this file's format (README "Configuration version")
 site:
   latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
 procedure:

@@ -1,6 +1,7 @@
 # The reference paper's procedure on the simulator: 17 positions x 25 s, the paper's pipeline, 17 laps
 # (its "1 deg after 17 laps" claim, measured against the simulated truth).
 #   north-finder run --config config/sim-paper.yaml
+version: 1                     # of this file's format (README "Configuration version")
 site:
   latitude_deg: 35.26
 procedure:

@@ -6,6 +6,7 @@
 # One body: the rig's vehicle heading follows SITL's SIMSTATE / SIM_STATE (its true attitude) once heard;
 # true_heading_deg below only holds until then. tests/sitl/ runs all this against SITL.
 # Relative paths are taken from the current directory.
+version: 1                     # of this file's format (README "Configuration version")
 site:
   latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
 procedure:

@@ -1,5 +1,6 @@
 # The embedded default of `north-finder run`: the whole procedure on the simulator, in virtual time.
 # Relative paths are taken from the current directory.
+version: 1                     # of this file's format (README "Configuration version")
 site:
   latitude_deg: 35.26          # Yokosuka, the paper's site; required (never guessed)
 procedure:

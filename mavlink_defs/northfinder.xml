@@ -53,6 +53,23 @@
         <param index="6">Reserved (0).</param>
         <param index="7">Reserved (0).</param>
       </entry>
+      <entry value="620" name="MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE" hasLocation="false" isDestination="false">
+        <!-- borrowed: PX4's (upstream common.xml); not in pymavlink 2.4.50's XML, dropped at generation time if a later pymavlink has it -->
+        <description>An external estimate of the vehicle's attitude; north-finder sends the heading only (NaN: not estimated).</description>
+        <param index="1">Roll (NaN).</param>
+        <param index="2">Pitch (NaN).</param>
+        <param index="3" units="deg">Heading, clockwise from true north.</param>
+        <param index="4">NaN.</param>
+        <param index="5">NaN.</param>
+        <param index="6">NaN.</param>
+        <param index="7" units="deg">Heading accuracy (1 sigma).</param>
+      </entry>
+    </enum>
+    <enum name="MAV_RESULT">
+      <entry value="6" name="MAV_RESULT_CANCELLED">
+        <!-- borrowed: upstream common.xml; not in pymavlink 2.4.50's XML, dropped at generation time if a later pymavlink has it -->
+        <description>Command has been cancelled (as a result of receiving a COMMAND_CANCEL message).</description>
+      </entry>
     </enum>
   </enums>
   <messages>

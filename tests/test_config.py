@@ -1,8 +1,9 @@
 import pytest
 import yaml
 
-from companion.app.config import default_config_path, load_config
+from companion.app.config import CONFIG_VERSION, default_config_path, load_config
 from companion.domain.exceptions import ConfigError
+from companion.domain.shipped import shipped_config_dir
 from companion.sim.noise_profile import available_profiles, load_noise_profile
 
 
@@ -150,3 +151,19 @@ def test_a_home_switch_on_a_bus_pin_or_a_motor_line_is_refused(tmp_path):
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(d))
     with pytest.raises(ConfigError, match="steppers.yaw.home_switch.repeatability_sd_deg"):
         load_config(tmp_path / "c.yaml")
+
+
+@pytest.mark.parametrize("version", [2, 0, "1", 1.0, True])
+def test_an_unknown_config_version_is_refused_naming_the_key(tmp_path, version):
+    d = yaml.safe_load((shipped_config_dir() / "sim.yaml").read_text())
+    d["version"] = version
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(d))
+    with pytest.raises(ConfigError, match=r"c\.yaml: version: unknown config version .*: this north-finder reads version 1"):
+        load_config(tmp_path / "c.yaml")
+
+
+def test_a_config_without_version_is_read_as_version_1(tmp_path):
+    d = yaml.safe_load((shipped_config_dir() / "sim.yaml").read_text())
+    assert d.pop("version") == CONFIG_VERSION == 1
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(d))
+    assert load_config(tmp_path / "c.yaml").procedure == load_config().procedure

@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from companion.domain.enums import Method
 from companion.northfinding.methods import estimate_heading
 from companion.domain.dwell import Dwell
 from companion.northfinding.dwell_stats import summarise_dwells
@@ -36,7 +37,7 @@ def run_bench(rig, accel_model, schedule, pipeline, method: str, latitude_deg: f
     dwell = Dwell(0, 0, 0.0, block.t_s, block.gyro_dps, block.accel_mps2, block.temp_c)
     ours_s = _median_time(lambda: summarise_dwells([dwell], accel_model))
     paper_s = _median_time(lambda: summarise_dwells([dwell], accel_model, pipeline))
-    one = summarise_dwells([dwell], accel_model, pipeline if method == "paper" else None)[0]
+    one = summarise_dwells([dwell], accel_model, pipeline if method == Method.PAPER else None)[0]
     stats = []
     for lap in range(laps):
         for position, yaw in enumerate(schedule.yaw_deg):

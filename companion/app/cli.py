@@ -17,6 +17,7 @@ from companion.app.config import MAX_LAPS
 from companion.app.cli_args import OneLineParser, heading_deg, latitude_deg, number, whole_number
 from companion.domain.exceptions import NorthFinderError
 from companion.app.json_output import json_text
+from companion.domain.enums import Method
 from companion.northfinding.methods import METHOD_NAMES, estimate_heading
 from companion.northfinding.earth_rate import MAX_ABS_LATITUDE_DEG
 from companion.northfinding.position_pipeline import PaperPipelineParams
@@ -86,7 +87,7 @@ def _parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("replay", help="estimate the heading from a recording directory")
     rep.add_argument("directory")
-    rep.add_argument("--method", default="kalman", choices=METHOD_NAMES, help="kalman (ours, default) or paper")
+    rep.add_argument("--method", default=Method.KALMAN, choices=METHOD_NAMES, help="kalman (ours, default) or paper")
     rep.add_argument("--accel-calibration", help="accelerometer calibration YAML (default: the shipped Table 1)")
     rep.add_argument("--json", action="store_true", help="print one JSON object")
     rep.set_defaults(func=_cmd_replay)
@@ -386,7 +387,7 @@ def _cmd_hw_check(args) -> int:
 def _cmd_replay(args) -> int:
     accel_model = load_accel_calibration(args.accel_calibration)
     pipeline = PaperPipelineParams()
-    rec = summarise_recording(args.directory, accel_model, pipeline if args.method == "paper" else None,
+    rec = summarise_recording(args.directory, accel_model, pipeline if args.method == Method.PAPER else None,
                               _reading_progress("replay: reading", args.json))
     for w in rec.warnings:
         print(f"north-finder: warning: {w}", file=sys.stderr)

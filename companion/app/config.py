@@ -6,6 +6,7 @@ Nothing has a silent default where a guess would be wrong: the site latitude is 
 from dataclasses import dataclass
 from pathlib import Path
 
+from companion.domain.enums import Method
 from companion.domain.exceptions import ConfigError
 from companion.northfinding.earth_rate import latitude_problem
 from companion.northfinding.position_pipeline import PaperPipelineParams
@@ -18,10 +19,12 @@ from companion.procedure.schedule import (
 from companion.domain.shipped import shipped_config_dir
 from companion.domain.yaml_fields import Fields, load_yaml_mapping
 
-METHODS = ("paper", "kalman")
 SCHEDULES = ("paper", "ordered")
 HARDWARE = ("sim", "emulated", "pi")
 MAX_LAPS = 10000
+CONFIG_VERSION = 1
+"""The main config's format. A file without `version` is read as version 1: every config written before
+the key existed is version 1 (README "Configuration version")."""
 
 
 @dataclass(frozen=True)
@@ -31,7 +34,7 @@ class ProcedureConfig:
 
     laps: int
     schedule: Schedule
-    method: str
+    method: Method
     settle_s: float
     release_coils_when_dwelling: bool
     target_sigma_deg: float | None = None
@@ -65,6 +68,9 @@ def default_config_path() -> Path:
 def load_config(path=None) -> ServiceConfig:
     path = Path(path) if path is not None else default_config_path()
     root = Fields(load_yaml_mapping(path), str(path))
+    version = root.raw("version", CONFIG_VERSION)
+    if type(version) is not int or version != CONFIG_VERSION:
+        raise root.error("version", f"unknown config version {version!r}: this north-finder reads version {CONFIG_VERSION}")
     site = root.section("site")
     hardware_name = root.raw("hardware", None)
     if site.raw("latitude_deg") is None and hardware_name == "pi":
@@ -90,7 +96,7 @@ def load_config(path=None) -> ServiceConfig:
     procedure = ProcedureConfig(
         laps=pr.integer("laps", min_value=1, max_value=MAX_LAPS),
         schedule=schedule,
-        method=pr.text("method", choices=METHODS),
+        method=Method(pr.text("method", choices=tuple(Method))),
         settle_s=pr.number("settle_s", 1.0, min_value=0.0),
         release_coils_when_dwelling=pr.boolean("release_coils_when_dwelling", True),
         yaw_approach_steps=pr.integer("yaw_approach_steps", 16, min_value=1, max_value=512),

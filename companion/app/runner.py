@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from companion.storage.calibration_file import load_accel_calibration
 from companion.domain.exceptions import ConfigError
 from companion.app.rig_factory import ConfiguredRig, open_configured_rig
+from companion.mavlink.commands import DISTURBANCE_CODE, METHOD_CODE
 from companion.mavlink.link import MavlinkLink
 from companion.service.params import ServiceParams, load_params_overlay
 from companion.service.service import NorthFinderService
@@ -37,9 +38,9 @@ def params_from_config(config) -> ServiceParams:
     pr, sv = config.procedure, config.service
     base = ServiceParams(
         laps=pr.laps, target_sigma_deg=pr.target_sigma_deg or 0.0, time_limit_s=pr.time_limit_s or 0.0,
-        method=1 if pr.method == "kalman" else 2, auto_align=int(sv.auto_align), stationary_s=sv.stationary_s,
+        method=METHOD_CODE[pr.method], auto_align=int(sv.auto_align), stationary_s=sv.stationary_s,
         mount_yaw_deg=sv.mount_yaw_offset_deg, latitude_deg=math.nan if config.latitude_deg is None else config.latitude_deg,
-        fresh_heading_s=sv.fresh_heading_s, inject=int(sv.inject), on_disturbance=0 if sv.on_disturbance == "abort" else 1,
+        fresh_heading_s=sv.fresh_heading_s, inject=int(sv.inject), on_disturbance=DISTURBANCE_CODE[sv.on_disturbance],
     )
     if sv.params_file is None:
         return base

@@ -8,15 +8,24 @@ NaN or infinity anywhere is refused, as are the reserved parameters 5-7 when not
 import math
 from dataclasses import dataclass
 
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_TEMPORARILY_REJECTED = 1
-MAV_RESULT_DENIED = 2
-MAV_RESULT_UNSUPPORTED = 3
-MAV_RESULT_FAILED = 4
-MAV_RESULT_IN_PROGRESS = 5
-MAV_RESULT_CANCELLED = 6
+from companion.domain.enums import DisturbancePolicy, Method
+from companion.mavlink.enums import (  # noqa: F401 (the results the service answers with, as cmd.MAV_RESULT_*)
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_CANCELLED,
+    MAV_RESULT_DENIED,
+    MAV_RESULT_FAILED,
+    MAV_RESULT_IN_PROGRESS,
+    MAV_RESULT_TEMPORARILY_REJECTED,
+    MAV_RESULT_UNSUPPORTED,
+)
 
-METHOD_BY_CODE = {1: "kalman", 2: "paper"}
+
+METHOD_CODE = {Method.KALMAN: 1, Method.PAPER: 2}
+"""The method as an integer: START's param3 and the NF_METHOD parameter (0 in param3: the configured one)."""
+METHOD_BY_CODE = {code: method for method, code in METHOD_CODE.items()}
+DISTURBANCE_CODE = {DisturbancePolicy.ABORT: 0, DisturbancePolicy.PAUSE: 1}
+"""The disturbance policy as an integer: the NF_ON_DISTURB parameter."""
+DISTURBANCE_BY_CODE = {code: policy for policy, code in DISTURBANCE_CODE.items()}
 LAPS_RANGE = (1, 1000)
 TARGET_SIGMA_RANGE_DEG = (0.05, 90.0)
 TIME_LIMIT_RANGE_S = (60.0, 86400.0)
@@ -26,7 +35,7 @@ TIME_LIMIT_RANGE_S = (60.0, 86400.0)
 class StartRequest:
     laps: int | None
     target_sigma_deg: float | None
-    method: str | None
+    method: Method | None
     time_limit_s: float | None
     source: str
 
@@ -61,7 +70,7 @@ def parse_start(params: tuple[float, ...], source: str) -> StartRequest | Reject
     out_method = None
     if method != 0:
         if method not in METHOD_BY_CODE:
-            return Rejection(MAV_RESULT_DENIED, f"start: method (param3) {method:g} must be 0, 1 (kalman) or 2 (paper)")
+            return Rejection(MAV_RESULT_DENIED, f"start: method (param3) {method:g} must be 0 or {codes_text(METHOD_CODE)}")
         out_method = METHOD_BY_CODE[int(method)]
     out_limit = None
     if limit != 0:
@@ -69,3 +78,8 @@ def parse_start(params: tuple[float, ...], source: str) -> StartRequest | Reject
             return Rejection(MAV_RESULT_DENIED, f"start: time limit (param4) {limit:g} s must be in {TIME_LIMIT_RANGE_S[0]:g}..{TIME_LIMIT_RANGE_S[1]:g} or 0")
         out_limit = float(limit)
     return StartRequest(out_laps, out_target, out_method, out_limit, source)
+
+
+def codes_text(codes: dict) -> str:
+    """{name: integer} as the docs and messages say it: "1 (kalman), 2 (paper)"."""
+    return ", ".join(f"{code} ({name})" for name, code in sorted(codes.items(), key=lambda kv: kv[1]))

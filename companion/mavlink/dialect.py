@@ -25,7 +25,16 @@ from companion.domain.shipped import shipped_mavlink_defs_dir
 
 DIALECT = "northfinder"
 MODULE = f"pymavlink.dialects.v20.{DIALECT}"
-_CANCEL = re.compile(r'\s*<message id="80" name="COMMAND_CANCEL">.*?</message>', re.S)
+BORROWED = ("COMMAND_CANCEL", "MAV_RESULT_CANCELLED", "MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE")
+"""Upstream common.xml definitions our XML carries because pymavlink's XML lacks them; each is dropped at
+generation time when the installed pymavlink's common.xml has it."""
+
+
+def _without(text: str, name: str) -> str:
+    """text without the <message> or <entry> named `name` (and without an enum it leaves empty: mavgen
+    fails on one)."""
+    text = re.sub(rf'\s*<(message|entry)\b[^>]*\bname="{name}"[^>]*>.*?</\1>', "", text, flags=re.S)
+    return re.sub(r'\s*<enum name="[^"]+">\s*</enum>', "", text)
 
 
 def _pymavlink_xml_dir() -> Path:
@@ -40,8 +49,9 @@ def _cache_root() -> Path:
 def _xml_text() -> str:
     text = (shipped_mavlink_defs_dir() / f"{DIALECT}.xml").read_text()
     upstream = (_pymavlink_xml_dir() / "common.xml").read_text()
-    if 'name="COMMAND_CANCEL"' in upstream:
-        text = _CANCEL.sub("", text)
+    for name in BORROWED:
+        if f'name="{name}"' in upstream:
+            text = _without(text, name)
     return text
 
 

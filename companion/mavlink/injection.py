@@ -11,15 +11,13 @@ for each new alignment.
 PX4: MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE (620; param3 heading deg, param7 accuracy deg) where the
 firmware acknowledges it; otherwise ODOMETRY in MAV_FRAME_LOCAL_NED, estimator_type 2 (vision), NaN
 position and velocities, the yaw quaternion and its pose covariance (EKF2_EV_CTRL=8 yaw only,
-EKF2_EV_NOISE_MD=0 to use it). 620 is not in pymavlink 2.4.50's XML, so its number is named here.
+EKF2_EV_NOISE_MD=0 to use it). 620 is not in pymavlink 2.4.50's XML, so our dialect borrows it (mavlink_defs/northfinder.xml).
 """
 
 import math
 
-MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE = 620
-MAV_FRAME_LOCAL_NED = 1
-MAV_FRAME_BODY_FRD = 12
-MAV_ESTIMATOR_TYPE_VISION = 2
+from companion.mavlink.enums import MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE, MAV_ESTIMATOR_TYPE_VISION, MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED
+
 NAN = float("nan")
 
 

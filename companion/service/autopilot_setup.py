@@ -13,7 +13,7 @@ it at 5 deg per sample anyway, AP_NavEKF3_Measurements.cpp). PX4 (EKF2): EKF2_EV
 from dataclasses import dataclass
 from typing import Callable
 
-MAV_PARAM_TYPE_REAL32 = 9
+from companion.mavlink.enums import MAV_PARAM_TYPE_REAL32
 
 
 @dataclass(frozen=True)

@@ -25,10 +25,10 @@ from dataclasses import dataclass, replace
 from companion.northfinding.circular import wrap_180
 from companion.northfinding.heading_carry import CarriedHeading, VerticalRateOffset
 from companion.mavlink import injection
+from companion.mavlink.enums import MAV_CMD_SET_EKF_SOURCE_SET
 
 log = logging.getLogger(__name__)
 
-MAV_CMD_SET_EKF_SOURCE_SET = 42007
 SOURCE_SWITCH_HOLD_S = 0.5
 
 

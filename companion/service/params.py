@@ -17,9 +17,9 @@ from companion.storage.atomic_file import write_text_atomic
 from companion.domain.exceptions import ConfigError
 from companion.northfinding.earth_rate import MAX_ABS_LATITUDE_DEG
 from companion.domain.yaml_fields import Fields, load_yaml_mapping
+from companion.mavlink.commands import DISTURBANCE_CODE, METHOD_CODE, codes_text
+from companion.mavlink.enums import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 
-MAV_PARAM_TYPE_INT32 = 6
-MAV_PARAM_TYPE_REAL32 = 9
 PARAMS_FORMAT = "north-finder-params"
 PARAMS_VERSION = 1
 
@@ -55,14 +55,15 @@ PARAMS = (
     ParamSpec("NF_LAPS", "laps", MAV_PARAM_TYPE_INT32, 1, 1000, "most laps per run"),
     ParamSpec("NF_TARGET_SD", "target_sigma_deg", MAV_PARAM_TYPE_REAL32, 0.0, 90.0, "stop when sigma below this, deg (0: none)"),
     ParamSpec("NF_TIME_LIM", "time_limit_s", MAV_PARAM_TYPE_REAL32, 0.0, 86400.0, "most acquisition time, s (0: none)"),
-    ParamSpec("NF_METHOD", "method", MAV_PARAM_TYPE_INT32, 1, 2, "1 kalman (ours), 2 paper"),
+    ParamSpec("NF_METHOD", "method", MAV_PARAM_TYPE_INT32, min(METHOD_CODE.values()), max(METHOD_CODE.values()), f"method: {codes_text(METHOD_CODE)}"),
     ParamSpec("NF_AUTO", "auto_align", MAV_PARAM_TYPE_INT32, 0, 1, "align automatically when disarmed and still"),
     ParamSpec("NF_STILL_S", "stationary_s", MAV_PARAM_TYPE_REAL32, 5.0, 3600.0, "still this long before an automatic run, s"),
     ParamSpec("NF_MOUNT_YAW", "mount_yaw_deg", MAV_PARAM_TYPE_REAL32, -180.0, 180.0, "turntable home yaw from vehicle x, deg clockwise"),
     ParamSpec("NF_LAT", "latitude_deg", MAV_PARAM_TYPE_REAL32, -MAX_ABS_LATITUDE_DEG, MAX_ABS_LATITUDE_DEG, "site latitude, deg"),
     ParamSpec("NF_FRESH_S", "fresh_heading_s", MAV_PARAM_TYPE_REAL32, 60.0, 604800.0, "a heading younger than this is fresh, s"),
     ParamSpec("NF_INJECT", "inject", MAV_PARAM_TYPE_INT32, 0, 1, "stream the heading to the autopilot"),
-    ParamSpec("NF_ON_DISTURB", "on_disturbance", MAV_PARAM_TYPE_INT32, 0, 1, "armed or moved mid-run: 0 abort, 1 pause"),
+    ParamSpec("NF_ON_DISTURB", "on_disturbance", MAV_PARAM_TYPE_INT32, min(DISTURBANCE_CODE.values()), max(DISTURBANCE_CODE.values()),
+              f"armed or moved mid-run: {codes_text(DISTURBANCE_CODE)}"),
 )
 BY_NAME = {p.name: p for p in PARAMS}
 PARAM_INDEX = {p.name: i for i, p in enumerate(PARAMS)}

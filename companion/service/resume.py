@@ -14,6 +14,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20.common import MAV_SEVERITY_WARNING
 
+from companion.domain.enums import Method
 from companion.northfinding.circular import wrap_180
 from companion.procedure.leveling import LevelingResult, tilt_deg
 from companion.procedure.north_finding_run import ResumePoint
@@ -78,7 +79,7 @@ class Resumer:
             s.event(f"not resuming {directory.name}: {why}; its recording is kept")
             s.statustext(MAV_SEVERITY_WARNING, "NF: cut-short run not resumed")
             return
-        rec = summarise_recording(directory, s.accel_model, s.config.pipeline if e.method == "paper" else None)
+        rec = summarise_recording(directory, s.accel_model, s.config.pipeline if e.method == Method.PAPER else None)
         if rec.stats:
             last = rec.stats[-1]
             n = len(s.config.procedure.schedule.yaw_deg)

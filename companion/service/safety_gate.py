@@ -8,7 +8,9 @@ whatever the policy. One stillness constant: STILL_BEFORE_MOVE_S.
 
 from typing import Callable
 
+from companion.domain.enums import DisturbancePolicy
 from companion.domain.exceptions import RunAborted, ServiceStopping
+from companion.mavlink.commands import DISTURBANCE_BY_CODE
 
 STILL_BEFORE_MOVE_S = 2.0
 
@@ -23,15 +25,15 @@ class SafetyGate:
         self.remeasured = 0
 
     @property
-    def on_disturbance(self) -> str:
-        return "pause" if self._params().on_disturbance == 1 else "abort"
+    def on_disturbance(self) -> DisturbancePolicy:
+        return DISTURBANCE_BY_CODE[self._params().on_disturbance]
 
     def check_abort(self) -> None:
         if self.stop_requested:
             raise ServiceStopping(f"service stopped ({self.stop_requested})")
         if self.cancel_requested:
             raise RunAborted("cancelled by the ground station")
-        if self.vehicle.armed and self.on_disturbance == "abort":
+        if self.vehicle.armed and self.on_disturbance == DisturbancePolicy.ABORT:
             raise RunAborted("vehicle armed")
 
     def wait(self, ready: Callable[[float], bool], what: str) -> None:

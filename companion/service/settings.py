@@ -10,10 +10,12 @@ from pathlib import Path
 from companion.northfinding.heading_carry import CarryModel
 from companion.northfinding.stage_uncertainty import StageUncertainty
 from companion.service.vehicle_state import StillnessLimits
+from companion.domain.enums import DisturbancePolicy
 from companion.domain.yaml_fields import Fields
+from companion.mavlink.enums import MAV_COMP_ID_ONBOARD_COMPUTER
 
 AUTOPILOTS = ("ardupilot", "px4")
-ON_DISTURBANCE = ("abort", "pause")
+ON_DISTURBANCE = tuple(DisturbancePolicy)
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class ServiceSettings:
     auto_align: bool
     stationary_s: float
     fresh_heading_s: float
-    on_disturbance: str
+    on_disturbance: DisturbancePolicy
     stillness: StillnessLimits
     carry: CarryModel
     confirm_timeout_s: float
@@ -75,7 +77,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
     settings = ServiceSettings(
         link=link,
         baud=f.integer("baud", 115200, min_value=1200),
-        component_id=f.integer("component_id", 191, min_value=1, max_value=254),
+        component_id=f.integer("component_id", MAV_COMP_ID_ONBOARD_COMPUTER, min_value=1, max_value=254),
         allowed_systems=tuple(allowed),
         signing_key=_key(f),
         autopilot=f.text("autopilot", "ardupilot", choices=AUTOPILOTS),
@@ -89,7 +91,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
         auto_align=aa.boolean("enabled"),
         stationary_s=aa.number("stationary_s", 60.0, min_value=5.0),
         fresh_heading_s=aa.number("fresh_heading_s", 3600.0, min_value=60.0),
-        on_disturbance=aa.text("on_disturbance", "abort", choices=ON_DISTURBANCE),
+        on_disturbance=DisturbancePolicy(aa.text("on_disturbance", DisturbancePolicy.ABORT, choices=ON_DISTURBANCE)),
         stillness=StillnessLimits(still.number("max_rate_dps", 0.5, positive=True), still.number("max_speed_mps", 0.05, positive=True)),
         carry=CarryModel(carry.number("bias_instability_dps", min_value=0.0), carry.number("white_noise_deg_rts", min_value=0.0),
                          carry.number("rate_random_walk_dps_rts", min_value=0.0)),

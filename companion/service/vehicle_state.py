@@ -12,10 +12,7 @@ silence with a smaller ATTITUDE time_boot_ms than before.
 import math
 from dataclasses import dataclass
 
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_AUTOPILOT_INVALID = 8
-MAV_TYPE_GCS = 6
-MAV_TYPE_ONBOARD_CONTROLLER = 18
+from companion.mavlink.enums import MAV_AUTOPILOT_INVALID, MAV_MODE_FLAG_SAFETY_ARMED, MAV_TYPE_GCS, MAV_TYPE_ONBOARD_CONTROLLER
 
 
 @dataclass(frozen=True)

@@ -32,19 +32,23 @@ from dataclasses import dataclass, field
 
 from companion.northfinding.circular import wrap_360
 from companion.mavlink import dialect
+from companion.mavlink.enums import (
+    MAV_AUTOPILOT_ARDUPILOTMEGA,
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+    MAV_CMD_SET_EKF_SOURCE_SET,
+    MAV_COMP_ID_AUTOPILOT1,
+    MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    MAV_MODE_FLAG_SAFETY_ARMED,
+    MAV_PARAM_TYPE_REAL32,
+    MAV_STATE_ACTIVE,
+    MAV_STATE_STANDBY,
+    MAV_TYPE_SUBMARINE,
+    SUB_MODE_MANUAL,
+)
 from companion.sim.ekf3_yaw import Ekf3Yaw, ext_nav_yaw_noise_rad
 from companion.sim.vehicle_heading import BaseHeading
 
-MAV_TYPE_SUBMARINE = 12
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MAV_STATE_STANDBY = 3
-MAV_STATE_ACTIVE = 4
-MAV_CMD_SET_EKF_SOURCE_SET = 42007
-MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_PARAM_TYPE_REAL32 = 9
 TILT_ALIGN_S = 5.0
 HEALTH_TIMEOUT_S = 0.3
 EXTNAV_YAW_SOURCE = 6.0
@@ -129,8 +133,8 @@ class SimAutopilot:
         self._next = {"hb": self.start_s, "att": self.start_s, "imu": self.start_s, "pos": self.start_s, "origin": self.start_s,
                       "sim": self.start_s}
         self._last_poll_s = self.start_s
-        self.companion = mavutil.mavlink_connection(companion_url, source_system=sysid, source_component=1, dialect=dialect.DIALECT)
-        self.gcs = mavutil.mavlink_connection(gcs_url, source_system=sysid, source_component=1, dialect=dialect.DIALECT)
+        self.companion = mavutil.mavlink_connection(companion_url, source_system=sysid, source_component=MAV_COMP_ID_AUTOPILOT1, dialect=dialect.DIALECT)
+        self.gcs = mavutil.mavlink_connection(gcs_url, source_system=sysid, source_component=MAV_COMP_ID_AUTOPILOT1, dialect=dialect.DIALECT)
         self.mav = self.companion.mav
         if signing_key is not None:
             for c in (self.companion, self.gcs):
@@ -222,7 +226,7 @@ class SimAutopilot:
         if now >= n["hb"]:
             n["hb"] = now + 1.0
             mode = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-            self._send_all(self.mav.heartbeat_encode(MAV_TYPE_SUBMARINE, MAV_AUTOPILOT_ARDUPILOTMEGA, mode, 19, MAV_STATE_ACTIVE if self.armed else MAV_STATE_STANDBY))
+            self._send_all(self.mav.heartbeat_encode(MAV_TYPE_SUBMARINE, MAV_AUTOPILOT_ARDUPILOTMEGA, mode, SUB_MODE_MANUAL, MAV_STATE_ACTIVE if self.armed else MAV_STATE_STANDBY))
         if now >= n["att"]:
             n["att"] = now + 0.25
             yaw = math.radians(self.ekf.yaw_deg) if self.ekf.aligned else 0.0
@@ -251,7 +255,7 @@ class SimAutopilot:
         tc = getattr(msg, "target_component", None)
         if ts is None:
             return True
-        return ts in (0, self.sysid) and tc in (0, 1, None)
+        return ts in (0, self.sysid) and tc in (0, MAV_COMP_ID_AUTOPILOT1, None)
 
     def _forward(self, msg, to) -> None:
         if msg.get_msgId() not in self.known_ids:

@@ -7,15 +7,25 @@ import os
 from collections import deque
 
 from companion.mavlink import dialect
+from companion.mavlink.enums import (
+    MAV_AUTOPILOT_INVALID,
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_COMP_ID_AUTOPILOT1,
+    MAV_COMP_ID_MISSIONPLANNER,
+    MAV_COMP_ID_ONBOARD_COMPUTER,
+    MAV_PARAM_TYPE_REAL32,
+    MAV_STATE_ACTIVE,
+    MAV_TYPE_GCS,
+)
 
 
 class SimGroundStation:
-    def __init__(self, url: str, target_system: int = 1, target_component: int = 191, sysid: int = 255, signing_key: bytes | None = None):
+    def __init__(self, url: str, target_system: int = 1, target_component: int = MAV_COMP_ID_ONBOARD_COMPUTER, sysid: int = 255, signing_key: bytes | None = None):
         from pymavlink import mavutil
 
         dialect.load()
         os.environ["MAVLINK20"] = "1"
-        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=190, dialect=dialect.DIALECT)
+        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=MAV_COMP_ID_MISSIONPLANNER, dialect=dialect.DIALECT)
         if signing_key is not None:
             self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=lambda mav, msg_id: False)
         self.mav = self.conn.mav
@@ -27,7 +37,7 @@ class SimGroundStation:
     def poll(self, now: float) -> None:
         if self._next_hb is None or now >= self._next_hb:
             self._next_hb = now + 1.0
-            self.mav.heartbeat_send(6, 8, 0, 0, 4)
+            self.mav.heartbeat_send(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE)
         while True:
             m = self.conn.recv_msg()
             if m is None:
@@ -67,14 +77,14 @@ class SimGroundStation:
         d = dialect.load()
         self.mav.command_cancel_send(self.target_system, self.target_component, d.MAV_CMD_NORTH_FINDER_START)
 
-    def param_set(self, name: str, value: float, kind: int = 9) -> None:
+    def param_set(self, name: str, value: float, kind: int = MAV_PARAM_TYPE_REAL32) -> None:
         self.mav.param_set_send(self.target_system, self.target_component, name.encode(), value, kind)
 
     def param_request_list(self) -> None:
         self.mav.param_request_list_send(self.target_system, self.target_component)
 
     def arm(self, armed: bool) -> None:
-        self.mav.command_long_send(self.target_system, 1, 400, 0, 1.0 if armed else 0.0, 0, 0, 0, 0, 0, 0)
+        self.mav.command_long_send(self.target_system, MAV_COMP_ID_AUTOPILOT1, MAV_CMD_COMPONENT_ARM_DISARM, 0, 1.0 if armed else 0.0, 0, 0, 0, 0, 0, 0)
 
     def close(self) -> None:
         self.conn.close()

@@ -11,6 +11,7 @@ from multiprocessing import get_context
 import numpy as np
 
 from companion.storage.calibration_file import load_accel_calibration
+from companion.domain.enums import Method
 from companion.domain.exceptions import MethodInputError
 from companion.northfinding.circular import wrap_180
 from companion.domain.dwell import Dwell
@@ -33,7 +34,7 @@ class MonteCarloSpec:
     runs: int
     schedule: Schedule = paper_schedule()
     first_seed: int = 1000
-    methods: tuple[str, ...] = ("paper",)
+    methods: tuple[Method, ...] = (Method.PAPER,)
     profile: NoiseProfile | None = None
 
 
@@ -82,9 +83,9 @@ def _one_run(args):
     dwells, truth, lap_s = simulate_dwells(scenario, spec.laps, spec.schedule, spec.profile)
     out = {}
     for m in spec.methods:
-        if m == "paper":
+        if m == Method.PAPER:
             out[m] = (paper_errors_by_laps(dwells, truth, scenario.latitude_deg, spec.laps), np.full(spec.laps, np.nan))
-        elif m == "kalman":
+        elif m == Method.KALMAN:
             g = (spec.profile or load_noise_profile(scenario.profile)).gyro.g_sensitivity_sd_dps_per_g
             out[m] = kalman_errors_by_laps(dwells, truth, scenario.latitude_deg, spec.laps, g)
         else:
@@ -113,5 +114,5 @@ def monte_carlo(spec: MonteCarloSpec, processes: int = 2, on_run=None) -> tuple[
 
 def monte_carlo_paper(spec: MonteCarloSpec, processes: int = 2, on_run=None) -> tuple[np.ndarray, float]:
     """errors (runs, laps) of the paper method and the mean lap duration (s)."""
-    res, lap_s = monte_carlo(replace(spec, methods=("paper",)), processes, on_run)
-    return res["paper"][0], lap_s
+    res, lap_s = monte_carlo(replace(spec, methods=(Method.PAPER,)), processes, on_run)
+    return res[Method.PAPER][0], lap_s

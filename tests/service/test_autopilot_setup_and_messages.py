@@ -10,6 +10,7 @@ from svc_support import after, bundle, serve_until
 
 from companion.app.cli import main
 from companion.mavlink import dialect, injection
+from companion.mavlink import enums as mavlink
 from companion.domain.shipped import shipped_config_dir
 
 
@@ -57,7 +58,7 @@ def test_a_rebooted_autopilot_takes_our_yaw_again(tmp_path):
 
 def test_dialect_ids_do_not_collide_with_any_shipped_dialect():
     d = dialect.load()
-    ours_msgs = {42910}
+    ours_msgs = {d.MAVLINK_MSG_ID_NORTH_FINDER_STATUS}
     ours_cmds = {d.MAV_CMD_NORTH_FINDER_START}
     xml_dir = Path(pymavlink.__file__).parent / "dialects" / "v20"
     for xml in xml_dir.glob("*.xml"):
@@ -66,12 +67,11 @@ def test_dialect_ids_do_not_collide_with_any_shipped_dialect():
         assert not (msgs & ours_msgs), xml.name
         for block in re.findall(r'<enum name="MAV_CMD">(.*?)</enum>', text, re.S):
             assert not ({int(v) for v in re.findall(r'value="(\d+)"', block)} & ours_cmds), xml.name
-    assert d.MAVLink_command_cancel_message.id == 80
-    assert d.MAVLink_north_finder_status_message.id == 42910
+    assert d.MAVLink_command_cancel_message.id == d.MAVLINK_MSG_ID_COMMAND_CANCEL
 
 
 def test_vision_position_estimate_content():
-    mav = dialect.load().MAVLink(None, 1, 191)
+    mav = dialect.load().MAVLink(None, 1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER)
     msg = injection.vision_position_estimate(mav, 123456, 350.0, 2.0, 3)
     assert (msg.x, msg.y, msg.z, msg.roll, msg.pitch) == (0, 0, 0, 0, 0)
     assert math.isclose(msg.yaw, math.radians(-10.0))
@@ -80,10 +80,10 @@ def test_vision_position_estimate_content():
 
 
 def test_px4_command_and_odometry_content():
-    mav = dialect.load().MAVLink(None, 1, 191)
+    mav = dialect.load().MAVLink(None, 1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER)
     c = injection.external_attitude_command(mav, 1, 1, 101.25, 0.8)
-    assert c.command == 620 and c.param3 == 101.25 and math.isclose(c.param7, 0.8, rel_tol=1e-6)
+    assert c.command == mavlink.MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE and c.param3 == 101.25 and math.isclose(c.param7, 0.8, rel_tol=1e-6)
     o = injection.odometry(mav, 5, 90.0, 1.0, 2)
-    assert o.frame_id == 1 and o.estimator_type == 2 and all(math.isnan(v) for v in (o.x, o.y, o.z))
+    assert o.frame_id == mavlink.MAV_FRAME_LOCAL_NED and o.estimator_type == mavlink.MAV_ESTIMATOR_TYPE_VISION and all(math.isnan(v) for v in (o.x, o.y, o.z))
     assert math.isclose(o.q[0], math.cos(math.radians(45))) and math.isclose(o.q[3], math.sin(math.radians(45)))
     assert math.isclose(o.pose_covariance[20], math.radians(1.0) ** 2, rel_tol=1e-6) and math.isnan(o.pose_covariance[0])

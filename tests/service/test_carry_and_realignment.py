@@ -9,6 +9,7 @@ import pytest
 from svc_support import bundle, finished, serve_until
 
 from companion.northfinding.circular import wrap_180
+from companion.mavlink import enums as mavlink
 from companion.sim.ekf3_yaw import Ekf3Yaw
 
 
@@ -96,7 +97,7 @@ def test_a_realignment_snaps_the_ekf_through_a_source_set_switch(aligned):
         track.append((s.clock.monotonic_s() - t_new, wrap_180(b.autopilot.ekf.yaw_deg - second.heading_deg)))
     t_in = next(t for t, e in track if abs(e) <= 1.0)
     assert t_in < 1.5 and max(abs(e) for t, e in track if t >= t_in) < 1.0
-    sets = [p for _, c, p in b.autopilot.log.commands if c == 42007]
+    sets = [p for _, c, p in b.autopilot.log.commands if c == mavlink.MAV_CMD_SET_EKF_SOURCE_SET]
     assert sets[-2:] == [2.0, 1.0]
     assert s.outcomes[-1].accepted
 

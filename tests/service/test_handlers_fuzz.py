@@ -12,10 +12,11 @@ from hypothesis import strategies as st
 from svc_support import bundle
 
 from companion.mavlink import dialect
+from companion.mavlink import enums as mavlink
 from companion.service.params import PARAMS
 
 EXAMPLES = int(os.environ.get("NF_FUZZ_EXAMPLES", "150"))
-RESULTS = {0, 1, 2, 3, 4, 5, 6}
+RESULTS = {v for k, v in vars(dialect.load()).items() if k.startswith("MAV_RESULT_") and k != "MAV_RESULT_ENUM_END"}
 FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=32), st.sampled_from([0.0, 1.0, 2.0, -1.0, 1e9, 1000.0, 0.5, 61.0]))
 NAMES = st.one_of(st.sampled_from([p.name for p in PARAMS]), st.text(alphabet="ABCDEFGHIJKLMNOPQRSTUVWXYZ_0123456789", max_size=16))
 
@@ -73,8 +74,9 @@ def _roundtrip(d, msg, src_sys, src_comp):
 @given(
     src=st.sampled_from([255, 250, 1, 7]),
     target_system=st.sampled_from([1, 0, 2, 255]),
-    target_component=st.sampled_from([191, 0, 1, 190]),
-    command=st.one_of(st.sampled_from([42910, 80, 620, 400, 31010, 0, 65535]), st.integers(0, 65535)),
+    target_component=st.sampled_from([mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, 0, mavlink.MAV_COMP_ID_AUTOPILOT1, mavlink.MAV_COMP_ID_MISSIONPLANNER]),
+    command=st.one_of(st.sampled_from([mavlink.MAV_CMD_NORTH_FINDER_START, mavlink.MAVLINK_MSG_ID_COMMAND_CANCEL, mavlink.MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE,
+                                       mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_USER_1, 0, 65535]), st.integers(0, 65535)),
     params=st.lists(FLOATS, min_size=7, max_size=7),
     kind=st.sampled_from(["command_long", "cancel", "param_set", "param_read", "param_list"]),
     name=NAMES,
@@ -84,7 +86,7 @@ def _roundtrip(d, msg, src_sys, src_comp):
 )
 def test_random_commands_and_params(service, src, target_system, target_component, command, params, kind, name, value, ptype, index):
     s, d = service
-    mav = d.MAVLink(None, src, 190)
+    mav = d.MAVLink(None, src, mavlink.MAV_COMP_ID_MISSIONPLANNER)
     if kind == "command_long":
         msg = mav.command_long_encode(target_system, target_component, command, 0, *params)
     elif kind == "cancel":
@@ -97,13 +99,13 @@ def test_random_commands_and_params(service, src, target_system, target_componen
         msg = mav.param_request_list_encode(target_system, target_component)
     s.link.sent.clear()
     before = s.params
-    s._handle(_roundtrip(d, msg, src, 190), s.clock.monotonic_s())
+    s._handle(_roundtrip(d, msg, src, mavlink.MAV_COMP_ID_MISSIONPLANNER), s.clock.monotonic_s())
     acks = [m for m in s.link.sent if m.get_type() == "COMMAND_ACK"]
-    for_us = target_system == 1 and target_component == 191
+    for_us = target_system == 1 and target_component == mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
     if kind == "command_long" and for_us:
         assert len(acks) == 1 and acks[0].result in RESULTS and acks[0].command == command
         if src != 255:
-            assert acks[0].result == 2
+            assert acks[0].result == mavlink.MAV_RESULT_DENIED
     else:
         assert not acks
     for p in PARAMS:

@@ -10,6 +10,7 @@ from svc_support import after, bundle, fast_config_file, serve_until
 from companion.app.cli import main
 from companion.app.config import load_config
 from companion.hardware.home_switch import GpioHomeSwitch
+from companion.mavlink import enums as mavlink
 from companion.northfinding.circular import wrap_180
 from companion.app.runner import build_service
 from companion.service.stage_state import StageState, read_stage_state, write_stage_state
@@ -33,7 +34,7 @@ def test_homed_2_runs_the_switch_search_then_a_run_is_right_and_sigma_has_the_sw
         serve_until(b, lambda x: x.stage.known and not x.running, max_s=120.0)
         serve_until(b, lambda x: False, max_s=2.0)
         results = [m.result for _, m in b.ground_station.acks]
-        assert results == [5, 0] and s.state == "idle" and s.stage.state.homed_by == "switch"
+        assert results == [mavlink.MAV_RESULT_IN_PROGRESS, mavlink.MAV_RESULT_ACCEPTED] and s.state == "idle" and s.stage.state.homed_by == "switch"
         assert any("homing" in t for _, _, t in b.ground_station.texts)
         assert (b.rig.world.yaw.output_steps + 3.0) % 2048 == 0 and read_stage_state(tmp_path / "runs", None).yaw_index == 0
         b.ground_station.start(laps=1)
@@ -51,7 +52,7 @@ def test_homed_2_without_a_switch_or_a_bad_param1_is_denied(tmp_path, param1, te
     try:
         after(b, 1.0, lambda now: b.ground_station.homed(param1))
         serve_until(b, lambda x: False, max_s=3.0)
-        assert [m.result for _, m in b.ground_station.acks] == [2]
+        assert [m.result for _, m in b.ground_station.acks] == [mavlink.MAV_RESULT_DENIED]
         assert any(text in t for _, _, t in b.ground_station.texts)
     finally:
         b.close()

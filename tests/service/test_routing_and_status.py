@@ -6,6 +6,7 @@ import math
 from svc_support import after, bundle, serve_until
 
 from companion.sim.vehicle_heading import BaseHeading, sitl_truth_listener
+from companion.mavlink import enums as mavlink
 
 
 def test_command_cancel_is_dropped_by_the_router_and_the_cancel_command_is_not(tmp_path):
@@ -21,7 +22,7 @@ def test_command_cancel_is_dropped_by_the_router_and_the_cancel_command_is_not(t
         assert seen["running"] and "COMMAND_CANCEL" in seen["dropped"]
         assert "cancelled" in b.service.outcomes[-1].reason and b.service.clock.monotonic_s() < 70.0
         results = {(m.command, m.result) for _, m in b.ground_station.acks}
-        assert (b.service.mav_cmds[1], 0) in results and (b.service.mav_cmd_start, 6) in results
+        assert (b.service.mav_cmds[1], mavlink.MAV_RESULT_ACCEPTED) in results and (b.service.mav_cmd_start, mavlink.MAV_RESULT_CANCELLED) in results
     finally:
         b.close()
 
@@ -31,7 +32,7 @@ def test_a_cancel_with_no_run_fails_with_a_reason(tmp_path):
     try:
         after(b, 1.0, lambda now: b.ground_station.cancel())
         serve_until(b, lambda s: False, max_s=3.0)
-        assert [(m.command, m.result) for _, m in b.ground_station.acks] == [(b.service.mav_cmds[1], 4)]
+        assert [(m.command, m.result) for _, m in b.ground_station.acks] == [(b.service.mav_cmds[1], mavlink.MAV_RESULT_FAILED)]
         assert any("no run in progress" in t for _, _, t in b.ground_station.texts)
     finally:
         b.close()

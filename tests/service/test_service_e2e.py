@@ -7,8 +7,11 @@ from svc_support import after, bundle, finished, serve_until
 
 from companion.storage.recording.reader import read_recording
 from companion.mavlink import commands as cmd
+from companion.mavlink import enums as mavlink
 
-ACCEPTED, IN_PROGRESS, DENIED, TEMP_REJ, CANCELLED, FAILED = 0, 5, 2, 1, 6, 4
+ACCEPTED, IN_PROGRESS, DENIED, CANCELLED, FAILED = (mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_IN_PROGRESS, mavlink.MAV_RESULT_DENIED,
+                                                  mavlink.MAV_RESULT_CANCELLED, mavlink.MAV_RESULT_FAILED)
+TEMP_REJ = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
 
 
 def acks(b, result=None):
@@ -36,11 +39,11 @@ def test_ground_station_run_to_completion_with_progress_and_acceptance(svc):
     texts = [t for _, _, t in svc.ground_station.texts]
     assert any(t.startswith("NF: heading") for t in texts) and "EKF3 IMU0 yaw aligned" in texts
     assert abs(math.remainder(out.heading_deg - out.truth_heading_deg, 360)) < 5 * out.sigma_deg
-    hb = [h for h in svc.ground_station.heartbeats if h[2] == 191]
+    hb = [h for h in svc.ground_station.heartbeats if h[2] == mavlink.MAV_COMP_ID_ONBOARD_COMPUTER]
     assert hb and all(h[1] == 1 and h[3] == 18 for h in hb)
     assert read_recording(out.recording).meta.positions_per_lap == 17
     named = svc.ground_station.named
-    assert named["NF_STATE"][-1][1] == 4 and abs(named["NF_HDG"][-1][1] - out.heading_deg) < 0.5
+    assert named["NF_STATE"][-1][1] == mavlink.NORTH_FINDER_STATE_INJECTING and abs(named["NF_HDG"][-1][1] - out.heading_deg) < 0.5
     assert named["NF_PROG"][-1][1] == 100 and named["NF_SIG"][-1][1] >= out.sigma_deg
     assert abs(named["NF_EKF_ERR"][-1][1]) < 1.0
     assert svc.ground_station.status == [] and "NORTH_FINDER_STATUS" in svc.autopilot.log.dropped_unknown
@@ -155,8 +158,8 @@ def test_a_second_alignment_resets_the_ekf_yaw(svc):
     serve_until(svc, finished)
     svc.ground_station.start(laps=1)
     serve_until(svc, lambda s: s.alignment_done(2))
-    cmds = [(c, p) for _, c, p in svc.autopilot.log.commands if c == 42007]
-    assert cmds == [(42007, 2.0), (42007, 1.0)]
+    cmds = [(c, p) for _, c, p in svc.autopilot.log.commands if c == mavlink.MAV_CMD_SET_EKF_SOURCE_SET]
+    assert cmds == [(mavlink.MAV_CMD_SET_EKF_SOURCE_SET, 2.0), (mavlink.MAV_CMD_SET_EKF_SOURCE_SET, 1.0)]
     second = svc.service.outcomes[-1]
     assert second.accepted and abs(svc.autopilot.ekf.yaw_deg - second.heading_deg) < 0.5
     assert svc.autopilot.log.vpe[-1][4] == 2

@@ -6,6 +6,7 @@ import yaml
 from svc_support import after, bundle, serve_until
 
 from companion.service.params import PARAMS
+from companion.mavlink import enums as mavlink
 from companion.sim.ground_station import SimGroundStation
 
 KEY = "42" * 32
@@ -17,8 +18,8 @@ def test_parameters_list_set_persist_and_reject_bad_values(tmp_path):
     try:
         gcs = b.ground_station
         after(b, 1.0, lambda now: gcs.param_request_list())
-        after(b, 2.0, lambda now: gcs.param_set("NF_LAPS", 5, 6))
-        after(b, 3.0, lambda now: gcs.param_set("NF_LAPS", 0, 6))
+        after(b, 2.0, lambda now: gcs.param_set("NF_LAPS", 5, mavlink.MAV_PARAM_TYPE_INT32))
+        after(b, 3.0, lambda now: gcs.param_set("NF_LAPS", 0, mavlink.MAV_PARAM_TYPE_INT32))
         after(b, 4.0, lambda now: gcs.param_set("NF_TARGET_SD", float("nan")))
         after(b, 5.0, lambda now: gcs.param_set("NF_BOGUS", 1.0))
         after(b, 6.0, lambda now: gcs.param_set("NF_MOUNT_YAW", 12.5))
@@ -76,9 +77,9 @@ def test_command_from_a_disallowed_system_is_refused(tmp_path):
     b = bundle(tmp_path, service={"allowed_systems": [250]})
     try:
         after(b, 1.0, lambda now: b.ground_station.start(laps=1))
-        after(b, 2.0, lambda now: b.ground_station.param_set("NF_LAPS", 9, 6))
+        after(b, 2.0, lambda now: b.ground_station.param_set("NF_LAPS", 9, mavlink.MAV_PARAM_TYPE_INT32))
         serve_until(b, lambda s: False, max_s=4.0)
-        assert [m.result for _, m in b.ground_station.acks] == [2]
+        assert [m.result for _, m in b.ground_station.acks] == [mavlink.MAV_RESULT_DENIED]
         assert not b.service.outcomes and b.service.params.laps == 1
         assert any("refused" in t for _, _, t in b.ground_station.texts)
     finally:

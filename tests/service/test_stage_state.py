@@ -14,6 +14,7 @@ from svc_support import fast_config_file, serve_until
 from companion.app.cli import main
 from companion.app.config import load_config
 from companion.northfinding.circular import wrap_180
+from companion.mavlink import enums as mavlink
 from companion.storage.recording.journal import read_journal
 from companion.app.runner import build_service
 from companion.service.stage_state import StageState, read_stage_intent, read_stage_state
@@ -67,9 +68,9 @@ def test_after_a_crash_mid_move_nothing_is_injected_until_homed_then_the_heading
         b.ground_station.start(laps=1)
         serve_until(b, lambda x: False, max_s=3.0)
         assert any("yaw stage position unknown" in t for _, _, t in b.ground_station.texts)
-        assert [m.result for _, m in b.ground_station.acks] == [2]
+        assert [m.result for _, m in b.ground_station.acks] == [mavlink.MAV_RESULT_DENIED]
         named = b.ground_station.named["NF_STATE"][-1][1]
-        assert named == 6
+        assert named == mavlink.NORTH_FINDER_STATE_STAGE_UNKNOWN
         b.ground_station.homed()
         serve_until(b, lambda x: x.outcomes and x.alignment_done(), max_s=600.0)
         out = s.outcomes[-1]

@@ -23,7 +23,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import harness  # noqa: E402
 
-TARGET = (1, 191)
+from companion.mavlink import enums as mavlink  # noqa: E402
+
+TARGET = (1, mavlink.MAV_COMP_ID_ONBOARD_COMPUTER)
 
 
 def wrap180(x: float) -> float:
@@ -92,7 +94,7 @@ def main(argv=None) -> int:
         observer = harness.Listener(f"tcp:127.0.0.1:{harness.OBSERVER_PORT}", 254, 1, heartbeat=True)
         mavproxy = harness.start_mavproxy(out)
         time.sleep(3.0)
-        gcs = harness.Listener(f"udpin:127.0.0.1:{harness.GCS_UDP_PORT}", 255, 190, heartbeat=True)
+        gcs = harness.Listener(f"udpin:127.0.0.1:{harness.GCS_UDP_PORT}", 255, mavlink.MAV_COMP_ID_MISSIONPLANNER, heartbeat=True)
         from companion.mavlink import dialect
 
         d = dialect.load()
@@ -111,7 +113,7 @@ def main(argv=None) -> int:
         gcs.send(gcs.mav.command_long_encode(*TARGET, homed_cmd, 0, 2, 0, 0, 0, 0, 0, 0))
         wait_for(lambda: ack(gcs, homed_cmd, 0, t_home), 120, "ACCEPTED for HOMED 2")
         t_accepted = ack(gcs, homed_cmd, 0, t_home)[0]
-        wait_for(lambda: any(t >= t_accepted and v == 0 for t, v in gcs.seen.named.get("NF_STATE", [])), 10,
+        wait_for(lambda: any(t >= t_accepted and v == mavlink.NORTH_FINDER_STATE_IDLE for t, v in gcs.seen.named.get("NF_STATE", [])), 10,
                  "NF_STATE idle (0) after the homing (status goes out at 1 Hz)")
         states = [v for t, v in gcs.seen.named.get("NF_STATE", []) if t >= t_home - 3.0]
         figures["homing"] = {"in_progress_ack": ack(gcs, homed_cmd, 5, t_home) is not None,
@@ -127,16 +129,16 @@ def main(argv=None) -> int:
         gcs.send(gcs.mav.command_long_encode(*TARGET, cancel_cmd, 0, 0, 0, 0, 0, 0, 0, 0))
         wait_for(lambda: ack(gcs, start_cmd, 6, t_cancel), 30, "CANCELLED for the start")
         figures["cancel"] = {"cancelled_ack_s": ack(gcs, start_cmd, 6, t_cancel)[0] - t_cancel,
-                             "cancel_ack_result": (ack(gcs, cancel_cmd, 0, t_cancel) or [None] * 3)[2]}
+                             "cancel_ack_result": (ack(gcs, cancel_cmd, mavlink.MAV_RESULT_ACCEPTED, t_cancel) or [None] * 3)[2]}
         time.sleep(5.0)
 
         # ---- first alignment -----------------------------------------------------------------
         t = start()
-        done = wait_for(lambda: ack(gcs, start_cmd, 0, t), 1800, "ACCEPTED for the first alignment", poll_s=1.0)
+        done = wait_for(lambda: ack(gcs, start_cmd, mavlink.MAV_RESULT_ACCEPTED, t), 1800, "ACCEPTED for the first alignment", poll_s=1.0)
         t_acc, heading1 = done[0], done[4] / 100.0
         time.sleep(10.0)
-        progress = [p for tt, c, r, p, _ in gcs.seen.acks if tt >= t and c == start_cmd and r == 5]
-        first_vpe_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == 191 and x.startswith("NF: heading")), t_acc)
+        progress = [p for tt, c, r, p, _ in gcs.seen.acks if tt >= t and c == start_cmd and r == mavlink.MAV_RESULT_IN_PROGRESS]
+        first_vpe_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1] and x.startswith("NF: heading")), t_acc)
         figures["first_alignment"] = {
             "heading_deg": heading1, "alignment_wall_s": t_acc - t,
             **settle_figures(observer.seen.attitude, first_vpe_text, heading1, heading1),
@@ -145,7 +147,7 @@ def main(argv=None) -> int:
             "progress_first_last": [progress[0], progress[-1]] if progress else None,
             "progress_distinct": sorted(set(progress)),
         }
-        texts_gcs = [x for tt, s, c, x in gcs.seen.texts if c == 191]
+        texts_gcs = [x for tt, s, c, x in gcs.seen.texts if c == TARGET[1]]
         figures["gcs_saw"] = {"statustexts_from_service": len(texts_gcs), "state_texts": [x for x in texts_gcs if x.startswith("NF: ")][:30],
                               "named_values": sorted(gcs.seen.named)}
 
@@ -178,9 +180,9 @@ def main(argv=None) -> int:
         time.sleep(3.0)
         before = latest(observer.seen.attitude)[1]
         t = start()
-        done = wait_for(lambda: ack(gcs, start_cmd, 0, t), 1800, "ACCEPTED for the re-alignment", poll_s=1.0)
+        done = wait_for(lambda: ack(gcs, start_cmd, mavlink.MAV_RESULT_ACCEPTED, t), 1800, "ACCEPTED for the re-alignment", poll_s=1.0)
         heading2 = done[4] / 100.0
-        t_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == 191 and x.startswith("NF: heading")), done[0])
+        t_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1] and x.startswith("NF: heading")), done[0])
         time.sleep(65.0)
         figures["realignment"] = {"heading_deg": heading2, "ekf_before_deg": before, "change_deg": wrap180(heading2 - before),
                                   **settle_figures(observer.seen.attitude, t_text, heading2, before),
@@ -196,7 +198,7 @@ def main(argv=None) -> int:
 
         journals = {p.name: read_journal(p).state for p in sorted((out / "runs").iterdir()) if (p / "journal.json").exists()}
         figures["sigterm"] = {"rc": rc, "journals": journals,
-                              "texts": [x for tt, s, c, x in observer.seen.texts if tt >= t and c == 191]}
+                              "texts": [x for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1]]}
         figures["north_finder_status_received"] = {"gcs": gcs.seen.nf_status, "observer": observer.seen.nf_status}
     finally:
         (out / "figures.json").write_text(json.dumps(figures, indent=1))

@@ -11,6 +11,8 @@ import pytest
 import acceptance
 import harness
 
+from companion.mavlink import enums as mavlink
+
 pytestmark = [pytest.mark.sitl, pytest.mark.skipif(harness.ardusub_binary() is None, reason="NF_ARDUSUB is not set")]
 
 
@@ -32,7 +34,7 @@ def test_homing_with_the_switch_is_commanded_through_ardupilot_and_mavproxy(figu
 
 
 def test_start_cancel_and_status_cross_ardupilot_and_mavproxy(figures):
-    assert figures["cancel"]["cancel_ack_result"] == 0 and figures["cancel"]["cancelled_ack_s"] < 2.0
+    assert figures["cancel"]["cancel_ack_result"] == mavlink.MAV_RESULT_ACCEPTED and figures["cancel"]["cancelled_ack_s"] < 2.0
     saw = figures["gcs_saw"]
     assert {"NF_STATE", "NF_PROG", "NF_HDG", "NF_SIG", "NF_EKF_ERR"} <= set(saw["named_values"])
     assert "NF: acquiring" in saw["state_texts"] and "NF: injecting" in saw["state_texts"]
