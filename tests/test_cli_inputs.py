@@ -72,7 +72,7 @@ def recording(tmp_path_factory):
     (["analyze", "{rec}", "--max-laps", "0"], "argument --max-laps: must be a whole number in 1..200, got '0' (see north-finder analyze --help)"),
     (["analyze", "{rec}", "--max-laps", "1000000"], "argument --max-laps: must be a whole number in 1..200, got '1000000' (see north-finder analyze --help)"),
     (["replay", "{rec}", "--method", "bogus"], "argument --method: invalid choice: 'bogus' (choose from 'paper', 'kalman') (see north-finder replay --help)"),
-    (["run", "--laps", "0"], "argument --laps: must be a whole number in 1..10000, got '0' (see north-finder run --help)"),
+    (["run", "--laps", "0"], "argument --laps: must be a whole number in 1..1000, got '0' (see north-finder run --help)"),
     (["run", "--inject-for", "nan"], "argument --inject-for: must be a finite number, got 'nan' (see north-finder run --help)"),
     (["run", "--inject-for", "9e18"], "argument --inject-for: must be <= 2.592e+06 s, got '9e18' (see north-finder run --help)"),
     (["setup-autopilot", "--timeout", "-1"], "argument --timeout: must be positive, got '-1' (see north-finder setup-autopilot --help)"),

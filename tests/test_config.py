@@ -35,7 +35,7 @@ def test_shipped_paper_config_loads():
         (lambda d: d["procedure"].update(laps=0), "procedure.laps: must be >= 1"),
         (lambda d: d["procedure"].update(method="magic"), "procedure.method: must be one of paper, kalman"),
         (lambda d: d["procedure"].update(dwell_s=25.0), "procedure.dwell_s: the ordered schedule sets its own dwell"),
-        (lambda d: d["procedure"].update(target_sigma_deg=-1), "procedure.target_sigma_deg: must be positive"),
+        (lambda d: d["procedure"].update(target_sigma_deg=-1), "procedure.target_sigma_deg: must be >= 0.05, got -1"),
         (lambda d: d["procedure"].update(lapz=3), r"unknown key\(s\) procedure.lapz"),
         (lambda d: d.update(pipeline={"gamma": 1.5}), "pipeline.gamma: must be <= 1.0"),
         (lambda d: d.update(pipeline={"fusion_weights": [1, 2]}), "pipeline.fusion_weights: must be a number or a list of 4"),

@@ -44,3 +44,8 @@ def test_no_mavlink_number_is_written_by_hand():
              for text in [p.read_text()] for m in literal.finditer(text)]
     assert found == []
 
+
+def test_the_parameter_table_in_the_docs_is_the_generated_one():
+    from companion.service.params import param_table
+
+    assert param_table() in (ROOT / "docs" / "service.md").read_text(), "regenerate: python -m companion.service.params"

@@ -14,6 +14,7 @@ import numpy as np
 
 from companion.storage.calibration_file import load_accel_calibration
 from companion.app.config import MAX_LAPS
+from companion.domain.live_settings import LAPS
 from companion.app.cli_args import OneLineParser, heading_deg, latitude_deg, number, whole_number
 from companion.domain.exceptions import NorthFinderError
 from companion.app.json_output import json_text
@@ -54,7 +55,7 @@ def _parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run the north-finding procedure (default config: the simulator, virtual time)")
     run.add_argument("--config", help="service config YAML (default: the shipped config/sim.yaml)")
-    run.add_argument("--laps", type=whole_number(1, MAX_LAPS), help="override procedure.laps")
+    run.add_argument("--laps", type=whole_number(LAPS.low, LAPS.high), help="override procedure.laps")
     run.add_argument("--profile", help="override simulation.profile (noise profile name or YAML path)")
     run.add_argument("--out", help="directory for this service's run-* recordings (default: the config's recordings_dir)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")

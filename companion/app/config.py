@@ -8,6 +8,7 @@ from pathlib import Path
 
 from companion.domain.enums import Method
 from companion.domain.exceptions import ConfigError
+from companion.domain.live_settings import LAPS, METHOD, TARGET_SIGMA, TIME_LIMIT
 from companion.northfinding.earth_rate import latitude_problem
 from companion.northfinding.position_pipeline import PaperPipelineParams
 from companion.procedure.schedule import (
@@ -91,17 +92,15 @@ def load_config(path=None) -> ServiceConfig:
         noise.reject_unknown()
         if pr.has("dwell_s"):
             raise pr.error("dwell_s", "the ordered schedule sets its own dwell from schedule_noise; remove dwell_s")
-    target = pr.raw("target_sigma_deg", None)
-    limit = pr.raw("time_limit_s", None)
     procedure = ProcedureConfig(
-        laps=pr.integer("laps", min_value=1, max_value=MAX_LAPS),
+        laps=LAPS.read(pr),
         schedule=schedule,
-        method=Method(pr.text("method", choices=tuple(Method))),
+        method=METHOD.read(pr),
         settle_s=pr.number("settle_s", 1.0, min_value=0.0),
         release_coils_when_dwelling=pr.boolean("release_coils_when_dwelling", True),
         yaw_approach_steps=pr.integer("yaw_approach_steps", 16, min_value=1, max_value=512),
-        target_sigma_deg=None if target is None else pr.number("target_sigma_deg", positive=True, max_value=180.0),
-        time_limit_s=None if limit is None else pr.number("time_limit_s", positive=True),
+        target_sigma_deg=TARGET_SIGMA.read(pr),
+        time_limit_s=TIME_LIMIT.read(pr),
     )
     pr.reject_unknown()
     pipeline = _pipeline(root.section("pipeline", {}))

@@ -1,13 +1,29 @@
 """Typed reading of YAML mappings: every error names the file and the dotted key."""
 
 import math
+from dataclasses import MISSING, fields
 from pathlib import Path
+from types import SimpleNamespace
 
 import yaml
 
 from companion.domain.exceptions import ConfigError
 
 _MISSING = object()
+REQUIRED = _MISSING
+"""The default of a key that has none: reading it without a value is an error naming the key."""
+
+
+def defaults_of(cls) -> SimpleNamespace:
+    """The field defaults of dataclass `cls`, so that a YAML reader takes each default from the one place
+    it is written (the dataclass) instead of repeating it."""
+    out = {}
+    for f in fields(cls):
+        if f.default is not MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not MISSING:
+            out[f.name] = f.default_factory()
+    return SimpleNamespace(**out)
 
 
 class DuplicateKeyError(yaml.YAMLError):

@@ -13,7 +13,7 @@ from companion.hardware.gpio_stepper import NOMINAL_GEAR_RATIO, StepperWiring
 from companion.hardware.home_switch import BIASES, HomeSwitchWiring
 from companion.hardware.mpu9250 import Mpu9250Settings
 from companion.domain.homing import HomingSpec
-from companion.domain.yaml_fields import Fields
+from companion.domain.yaml_fields import Fields, defaults_of
 
 BUS_PINS = frozenset({2, 3, 7, 8, 9, 10, 11})
 
@@ -57,18 +57,20 @@ def home_switch_fields(f: Fields, name: str, steps_per_rev: int) -> HomingSpec:
     yaw; a tilt stage's travel for roll and pitch), clearance_steps and repeatability_sd_deg (required)."""
     search = (f.integer("search_steps", steps_per_rev, min_value=1, max_value=2 * steps_per_rev) if name == "yaw"
               else f.integer("search_steps", min_value=1, max_value=2 * steps_per_rev))
+    hd = defaults_of(HomingSpec)
     return _checked(f, lambda: HomingSpec(
         offset_steps=f.integer("offset_steps", min_value=-steps_per_rev, max_value=steps_per_rev),
         search_steps=search,
-        clearance_steps=f.integer("clearance_steps", 24, min_value=1, max_value=steps_per_rev // 4),
+        clearance_steps=f.integer("clearance_steps", hd.clearance_steps, min_value=1, max_value=steps_per_rev // 4),
         repeatability_sd_deg=f.number("repeatability_sd_deg", min_value=0.0, max_value=10.0),
     ), "offset_steps")
 
 
 def _home_switch(f: Fields, name: str, chip: str, steps_per_rev: int):
+    wd = defaults_of(HomeSwitchWiring)
     wiring = _checked(f, lambda: HomeSwitchWiring(
         name=name, chip=f.text("chip", chip), line=f.integer("line", min_value=0),
-        active_low=f.boolean("active_low", True), bias=f.text("bias", "pull_up", choices=BIASES), reads=f.integer("reads", 3, min_value=1, max_value=16),
+        active_low=f.boolean("active_low", wd.active_low), bias=f.text("bias", wd.bias, choices=BIASES), reads=f.integer("reads", wd.reads, min_value=1, max_value=16),
     ), "line")
     spec = home_switch_fields(f, name, steps_per_rev)
     f.reject_unknown()
@@ -79,14 +81,15 @@ def _stepper(f: Fields, name: str, default_lines, steps_per_rev: int) -> Stepper
     lines = f.raw("lines", list(default_lines))
     if not isinstance(lines, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in lines):
         raise f.error("lines", f"must be a list of four GPIO line offsets, got {lines!r}")
+    sd = defaults_of(StepperWiring)
     wiring = _checked(f, lambda: StepperWiring(
         name=name,
         chip=f.text("chip", "/dev/gpiochip0"),
         lines=tuple(lines),
-        mode=f.text("mode", "full", choices=("full", "half")),
+        mode=f.text("mode", sd.mode, choices=("full", "half")),
         steps_per_rev=f.integer("steps_per_rev", steps_per_rev, min_value=1),
-        step_period_s=f.number("step_period_s", 0.01, positive=True),
-        reversed=f.boolean("reversed", False),
+        step_period_s=f.number("step_period_s", sd.step_period_s, positive=True),
+        reversed=f.boolean("reversed", sd.reversed),
         gear_ratio=f.number("gear_ratio", NOMINAL_GEAR_RATIO, min_value=50.0, max_value=80.0),
     ), "lines")
     switch = _home_switch(f.section("home_switch"), name, wiring.chip, wiring.steps_per_rev) if f.has("home_switch") else None
@@ -95,27 +98,28 @@ def _stepper(f: Fields, name: str, default_lines, steps_per_rev: int) -> Stepper
 
 
 def rig_settings_from_fields(f: Fields) -> RigSettings:
+    gd, ad = defaults_of(Mpu9250Settings), defaults_of(Adxl355Settings)
     g = f.section("gyro", {})
     gyro = _checked(g, lambda: Mpu9250Settings(
-        i2c_bus=g.integer("i2c_bus", 1, min_value=0),
-        address=g.integer("address", 0x68),
-        dlpf_cfg=g.integer("dlpf_cfg", 3),
-        sample_rate_divider=g.integer("sample_rate_divider", 9),
-        axes=_axes(g, ("x", "-y", "-z")),
+        i2c_bus=g.integer("i2c_bus", gd.i2c_bus, min_value=0),
+        address=g.integer("address", gd.address),
+        dlpf_cfg=g.integer("dlpf_cfg", gd.dlpf_cfg),
+        sample_rate_divider=g.integer("sample_rate_divider", gd.sample_rate_divider),
+        axes=_axes(g, gd.axes),
     ), "address")
     g.reject_unknown()
     a = f.section("accel", {})
     accel = _checked(a, lambda: Adxl355Settings(
-        transport=a.text("transport", "spi", choices=("spi", "i2c")),
-        spi_bus=a.integer("spi_bus", 0, min_value=0),
-        spi_device=a.integer("spi_device", 0, min_value=0),
-        spi_speed_hz=a.integer("spi_speed_hz", 5_000_000),
-        i2c_bus=a.integer("i2c_bus", 1, min_value=0),
-        i2c_address=a.integer("i2c_address", 0x1D),
-        odr_lpf=a.integer("odr_lpf", 5),
-        hpf_corner=a.integer("hpf_corner", 0),
-        temp_intercept_lsb=a.number("temp_intercept_lsb", 1885.0),
-        axes=_axes(a, ("x", "-y", "-z")),
+        transport=a.text("transport", ad.transport, choices=("spi", "i2c")),
+        spi_bus=a.integer("spi_bus", ad.spi_bus, min_value=0),
+        spi_device=a.integer("spi_device", ad.spi_device, min_value=0),
+        spi_speed_hz=a.integer("spi_speed_hz", ad.spi_speed_hz),
+        i2c_bus=a.integer("i2c_bus", ad.i2c_bus, min_value=0),
+        i2c_address=a.integer("i2c_address", ad.i2c_address),
+        odr_lpf=a.integer("odr_lpf", ad.odr_lpf),
+        hpf_corner=a.integer("hpf_corner", ad.hpf_corner),
+        temp_intercept_lsb=a.number("temp_intercept_lsb", ad.temp_intercept_lsb),
+        axes=_axes(a, ad.axes),
     ), "transport")
     a.reject_unknown()
     st = f.section("steppers", {})

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 
 from companion.domain.enums import DisturbancePolicy, Method
+from companion.domain.live_settings import LAPS, TARGET_SIGMA, TIME_LIMIT
 from companion.mavlink.enums import (  # noqa: F401 (the results the service answers with, as cmd.MAV_RESULT_*)
     MAV_RESULT_ACCEPTED,
     MAV_RESULT_CANCELLED,
@@ -26,9 +27,11 @@ METHOD_BY_CODE = {code: method for method, code in METHOD_CODE.items()}
 DISTURBANCE_CODE = {DisturbancePolicy.ABORT: 0, DisturbancePolicy.PAUSE: 1}
 """The disturbance policy as an integer: the NF_ON_DISTURB parameter."""
 DISTURBANCE_BY_CODE = {code: policy for policy, code in DISTURBANCE_CODE.items()}
-LAPS_RANGE = (1, 1000)
-TARGET_SIGMA_RANGE_DEG = (0.05, 90.0)
-TIME_LIMIT_RANGE_S = (60.0, 86400.0)
+CODES = {Method: METHOD_CODE, DisturbancePolicy: DISTURBANCE_CODE}
+"""The integers of each enum setting (domain/live_settings.py) as MAVLink carries them."""
+LAPS_RANGE = (LAPS.low, LAPS.high)
+TARGET_SIGMA_RANGE_DEG = (TARGET_SIGMA.low, TARGET_SIGMA.high)
+TIME_LIMIT_RANGE_S = (TIME_LIMIT.low, TIME_LIMIT.high)
 
 
 @dataclass(frozen=True)

@@ -7,13 +7,10 @@ omega_z = -Omega sin L, with A = Omega cos L.
 
 import numpy as np
 
+from companion.domain.units import MAX_ABS_LATITUDE_DEG
+
 SIDEREAL_DAY_S = 86164.0905
 EARTH_RATE_DPS = 360.0 / SIDEREAL_DAY_S
-MAX_ABS_LATITUDE_DEG = 89.0
-"""The one latitude rule of config, parameters, recordings, simulator and estimators: |L| <= 89 deg.
-The heading is read off the horizontal Earth rate A = Omega cos L, so for a given gyro noise its sigma
-grows as sec L (1.22x the equator's at the paper's 35.26 deg, 2x at 60, 5.8x at 80, 57x at 89); beyond
-89 deg A is below 0.26 deg/h and no MEMS gyro resolves it, so a heading there would be noise."""
 
 
 def horizontal_earth_rate_dps(latitude_deg: float) -> float:

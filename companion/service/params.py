@@ -15,9 +15,9 @@ import yaml
 
 from companion.storage.atomic_file import write_text_atomic
 from companion.domain.exceptions import ConfigError
-from companion.northfinding.earth_rate import MAX_ABS_LATITUDE_DEG
+from companion.domain.live_settings import LIVE_SETTINGS, LiveSetting
 from companion.domain.yaml_fields import Fields, load_yaml_mapping
-from companion.mavlink.commands import DISTURBANCE_CODE, METHOD_CODE, codes_text
+from companion.mavlink.commands import CODES, codes_text
 from companion.mavlink.enums import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 
 PARAMS_FORMAT = "north-finder-params"
@@ -49,22 +49,25 @@ class ParamSpec:
     low: float
     high: float
     doc: str
+    none: bool = False
+    """0 is also accepted: none (no target, no limit)."""
+
+    def range_text(self) -> str:
+        return f"{'0 or ' if self.none else ''}{self.low:g}..{self.high:g}"
 
 
-PARAMS = (
-    ParamSpec("NF_LAPS", "laps", MAV_PARAM_TYPE_INT32, 1, 1000, "most laps per run"),
-    ParamSpec("NF_TARGET_SD", "target_sigma_deg", MAV_PARAM_TYPE_REAL32, 0.0, 90.0, "stop when sigma below this, deg (0: none)"),
-    ParamSpec("NF_TIME_LIM", "time_limit_s", MAV_PARAM_TYPE_REAL32, 0.0, 86400.0, "most acquisition time, s (0: none)"),
-    ParamSpec("NF_METHOD", "method", MAV_PARAM_TYPE_INT32, min(METHOD_CODE.values()), max(METHOD_CODE.values()), f"method: {codes_text(METHOD_CODE)}"),
-    ParamSpec("NF_AUTO", "auto_align", MAV_PARAM_TYPE_INT32, 0, 1, "align automatically when disarmed and still"),
-    ParamSpec("NF_STILL_S", "stationary_s", MAV_PARAM_TYPE_REAL32, 5.0, 3600.0, "still this long before an automatic run, s"),
-    ParamSpec("NF_MOUNT_YAW", "mount_yaw_deg", MAV_PARAM_TYPE_REAL32, -180.0, 180.0, "turntable home yaw from vehicle x, deg clockwise"),
-    ParamSpec("NF_LAT", "latitude_deg", MAV_PARAM_TYPE_REAL32, -MAX_ABS_LATITUDE_DEG, MAX_ABS_LATITUDE_DEG, "site latitude, deg"),
-    ParamSpec("NF_FRESH_S", "fresh_heading_s", MAV_PARAM_TYPE_REAL32, 60.0, 604800.0, "a heading younger than this is fresh, s"),
-    ParamSpec("NF_INJECT", "inject", MAV_PARAM_TYPE_INT32, 0, 1, "stream the heading to the autopilot"),
-    ParamSpec("NF_ON_DISTURB", "on_disturbance", MAV_PARAM_TYPE_INT32, min(DISTURBANCE_CODE.values()), max(DISTURBANCE_CODE.values()),
-              f"armed or moved mid-run: {codes_text(DISTURBANCE_CODE)}"),
-)
+def _param_spec(s: LiveSetting) -> ParamSpec:
+    kind = MAV_PARAM_TYPE_REAL32 if s.kind is float else MAV_PARAM_TYPE_INT32
+    if s.kind in CODES:
+        codes = CODES[s.kind]
+        return ParamSpec(s.param, s.field, kind, min(codes.values()), max(codes.values()), f"{s.doc}: {codes_text(codes)}")
+    if s.kind is bool:
+        return ParamSpec(s.param, s.field, kind, 0, 1, f"{s.doc} (0 no, 1 yes)")
+    unit = f", {s.unit}" if s.unit else ""
+    return ParamSpec(s.param, s.field, kind, s.low, s.high, f"{s.doc}{unit}", none=s.none)
+
+
+PARAMS = tuple(_param_spec(s) for s in LIVE_SETTINGS)
 BY_NAME = {p.name: p for p in PARAMS}
 PARAM_INDEX = {p.name: i for i, p in enumerate(PARAMS)}
 assert all(len(p.name) <= 16 for p in PARAMS)
@@ -79,8 +82,8 @@ def check_value(spec: ParamSpec, value) -> float | int:
     """The value to store, or ValueError naming the parameter and the range."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ValueError(f"{spec.name}: {value!r} is not a finite number")
-    if not spec.low <= value <= spec.high:
-        raise ValueError(f"{spec.name}: {value:g} outside {spec.low:g}..{spec.high:g}")
+    if not (spec.low <= value <= spec.high or (spec.none and value == 0)):
+        raise ValueError(f"{spec.name}: {value:g} outside {spec.range_text()}")
     if spec.kind == MAV_PARAM_TYPE_INT32:
         if value != int(value):
             raise ValueError(f"{spec.name}: {value:g} must be a whole number")
@@ -122,3 +125,14 @@ def load_params_overlay(path, base: ServiceParams) -> ServiceParams:
             raise values.error(name, str(exc)) from None
     f.reject_unknown()
     return out
+
+
+def param_table() -> str:
+    """The parameter table of docs/service.md, derived from the specs (`python -m companion.service.params`)."""
+    rows = ["| name | meaning | range | config key |", "|---|---|---|---|"]
+    rows += [f"| {p.name} | {p.doc} | {p.range_text()} | `{s.key}` |" for p, s in zip(PARAMS, LIVE_SETTINGS)]
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    print(param_table())

@@ -11,11 +11,11 @@ from companion.northfinding.heading_carry import CarryModel
 from companion.northfinding.stage_uncertainty import StageUncertainty
 from companion.service.vehicle_state import StillnessLimits
 from companion.domain.enums import DisturbancePolicy
-from companion.domain.yaml_fields import Fields
+from companion.domain.live_settings import AUTO_ALIGN, FRESH, INJECT, MOUNT_YAW, ON_DISTURBANCE, STATIONARY
+from companion.domain.yaml_fields import Fields, defaults_of
 from companion.mavlink.enums import MAV_COMP_ID_ONBOARD_COMPUTER
 
 AUTOPILOTS = ("ardupilot", "px4")
-ON_DISTURBANCE = tuple(DisturbancePolicy)
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
     allowed = f.raw("allowed_systems", [255])
     if not isinstance(allowed, list) or not allowed or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 255 for x in allowed):
         raise f.error("allowed_systems", f"must be a non-empty list of system ids 1..255, got {allowed!r}")
+    dd = defaults_of(ServiceSettings)
     rs = f.section("resume", {})
     aa = f.section("auto_align", {})
     still = f.section("stillness", {})
@@ -85,24 +86,24 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
         link_loss_abort_s=f.number("link_loss_abort_s", 600.0, positive=True),
         poll_interval_s=f.number("poll_interval_s", 0.1, positive=True, max_value=1.0),
         injection_rate_hz=f.number("injection_rate_hz", 10.0, min_value=4.0, max_value=50.0),
-        mount_yaw_offset_deg=f.number("mount_yaw_offset_deg", min_value=-180.0, max_value=180.0),
+        mount_yaw_offset_deg=MOUNT_YAW.read(f),
         stage_uncertainty=StageUncertainty(su.number("backlash_residual_sd_deg", min_value=0.0), su.number("home_repeatability_sd_deg", min_value=0.0),
                                            su.number("mount_offset_sd_deg", min_value=0.0)),
-        auto_align=aa.boolean("enabled"),
-        stationary_s=aa.number("stationary_s", 60.0, min_value=5.0),
-        fresh_heading_s=aa.number("fresh_heading_s", 3600.0, min_value=60.0),
-        on_disturbance=DisturbancePolicy(aa.text("on_disturbance", DisturbancePolicy.ABORT, choices=ON_DISTURBANCE)),
+        auto_align=AUTO_ALIGN.read(aa),
+        stationary_s=STATIONARY.read(aa),
+        fresh_heading_s=FRESH.read(aa),
+        on_disturbance=ON_DISTURBANCE.read(aa),
         stillness=StillnessLimits(still.number("max_rate_dps", 0.5, positive=True), still.number("max_speed_mps", 0.05, positive=True)),
         carry=CarryModel(carry.number("bias_instability_dps", min_value=0.0), carry.number("white_noise_deg_rts", min_value=0.0),
                          carry.number("rate_random_walk_dps_rts", min_value=0.0)),
         confirm_timeout_s=confirm.number("timeout_s", 30.0, positive=True),
         confirm_tolerance_deg=confirm.number("tolerance_deg", 1.0, positive=True),
         params_file=Path(params_file) if params_file else None,
-        inject=f.boolean("inject", True),
+        inject=INJECT.read(f),
         exit_after_alignment=f.boolean("exit_after_alignment", link == "sim"),
-        resume_max_gap_s=rs.number("max_gap_s", 1800.0, min_value=0.0),
-        resume_tilt_tolerance_deg=rs.number("tilt_tolerance_deg", 0.2, positive=True),
-        resume_yaw_tolerance_deg=rs.number("yaw_tolerance_deg", 2.0, positive=True),
+        resume_max_gap_s=rs.number("max_gap_s", dd.resume_max_gap_s, min_value=0.0),
+        resume_tilt_tolerance_deg=rs.number("tilt_tolerance_deg", dd.resume_tilt_tolerance_deg, positive=True),
+        resume_yaw_tolerance_deg=rs.number("yaw_tolerance_deg", dd.resume_yaw_tolerance_deg, positive=True),
     )
     for sec in (aa, still, carry, confirm, rs, su):
         sec.reject_unknown()

@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass, field
 
+from companion.domain.yaml_fields import defaults_of
 from companion.sim.home_switch import SimHomeSwitchSpec
 from companion.sim.temperature import TemperatureProfile
 from companion.sim.vehicle_motion import VehicleMotionSpec
@@ -69,29 +70,30 @@ class SimScenario:
 
 def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
     """Build a SimScenario from the `simulation:` section of a service config (companion.domain.yaml_fields.Fields)."""
+    td, vd, hd, sd = (defaults_of(c) for c in (TemperatureProfile, VehicleMotionSpec, SimHomeSwitchSpec, SimScenario))
     t = f.section("temperature", {})
     steps = t.raw("steps", [])
     if not isinstance(steps, list) or not all(isinstance(s, (list, tuple)) and len(s) == 2 for s in steps):
         raise t.error("steps", f"must be a list of [time_s, delta_c] pairs, got {steps!r}")
     temperature = TemperatureProfile(
-        ambient_c=t.number("ambient_c", 25.0),
-        warmup_rise_c=t.number("warmup_rise_c", 0.0),
-        warmup_tau_s=t.number("warmup_tau_s", 900.0, positive=True),
-        drift_c_per_h=t.number("drift_c_per_h", 0.0),
+        ambient_c=t.number("ambient_c", td.ambient_c),
+        warmup_rise_c=t.number("warmup_rise_c", td.warmup_rise_c),
+        warmup_tau_s=t.number("warmup_tau_s", td.warmup_tau_s, positive=True),
+        drift_c_per_h=t.number("drift_c_per_h", td.drift_c_per_h),
         steps=tuple((float(a), float(b)) for a, b in steps),
-        coil_heating_c=t.number("coil_heating_c", 0.0, min_value=0.0),
-        coil_heating_tau_s=t.number("coil_heating_tau_s", 300.0, positive=True),
+        coil_heating_c=t.number("coil_heating_c", td.coil_heating_c, min_value=0.0),
+        coil_heating_tau_s=t.number("coil_heating_tau_s", td.coil_heating_tau_s, positive=True),
     )
     t.reject_unknown()
     v = f.section("vehicle", {})
     vehicle = VehicleMotionSpec(
-        bobbing_amplitude_deg=v.vector("bobbing_amplitude_deg", 3, (0.0, 0.0, 0.0)),
-        bobbing_period_s=v.number("bobbing_period_s", 6.0, positive=True),
-        heave_amplitude_m=v.number("heave_amplitude_m", 0.0, min_value=0.0),
-        impulse_rate_per_h=v.number("impulse_rate_per_h", 0.0, min_value=0.0),
-        impulse_amplitude_deg=v.number("impulse_amplitude_deg", 0.5, min_value=0.0),
-        impulse_decay_s=v.number("impulse_decay_s", 3.0, positive=True),
-        impulse_period_s=v.number("impulse_period_s", 1.5, positive=True),
+        bobbing_amplitude_deg=v.vector("bobbing_amplitude_deg", 3, vd.bobbing_amplitude_deg),
+        bobbing_period_s=v.number("bobbing_period_s", vd.bobbing_period_s, positive=True),
+        heave_amplitude_m=v.number("heave_amplitude_m", vd.heave_amplitude_m, min_value=0.0),
+        impulse_rate_per_h=v.number("impulse_rate_per_h", vd.impulse_rate_per_h, min_value=0.0),
+        impulse_amplitude_deg=v.number("impulse_amplitude_deg", vd.impulse_amplitude_deg, min_value=0.0),
+        impulse_decay_s=v.number("impulse_decay_s", vd.impulse_decay_s, positive=True),
+        impulse_period_s=v.number("impulse_period_s", vd.impulse_period_s, positive=True),
         scripted_impulses_s=tuple(v.vector("scripted_impulses_s", len(v.raw("scripted_impulses_s", [])), ())),
     )
     v.reject_unknown()
@@ -104,8 +106,8 @@ def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
             try:
                 switches.append((stage, SimHomeSwitchSpec(
                     offset_steps=sw.integer("offset_steps", min_value=-spr, max_value=spr),
-                    window_steps=sw.number("window_steps", 30.0, min_value=1.0, max_value=spr / 4),
-                    repeatability_sd_steps=sw.number("repeatability_sd_steps", 0.1, min_value=0.0, max_value=0.49),
+                    window_steps=sw.number("window_steps", hd.window_steps, min_value=1.0, max_value=spr / 4),
+                    repeatability_sd_steps=sw.number("repeatability_sd_steps", hd.repeatability_sd_steps, min_value=0.0, max_value=0.49),
                 )))
             except ValueError as exc:
                 raise sw.error("offset_steps", str(exc)) from None
@@ -116,17 +118,17 @@ def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
         true_heading_deg=f.number("true_heading_deg", min_value=0.0, max_value=360.0),
         profile=f.text("profile"),
         seed=f.integer("seed", min_value=0, max_value=MAX_SEED),
-        sample_rate_hz=f.number("sample_rate_hz", 100.0, positive=True, max_value=MAX_SAMPLE_RATE_HZ),
-        base_tilt_deg=f.vector("base_tilt_deg", 2, (0.0, 0.0)),
-        sensor_mount_tilt_deg=f.vector("sensor_mount_tilt_deg", 2, (0.0, 0.0)),
-        step_period_s=f.number("step_period_s", 0.01, positive=True),
-        yaw_backlash_steps=f.number("yaw_backlash_steps", 0.0, min_value=0.0),
-        yaw_gear_ratio=f.number("yaw_gear_ratio", 64.0, min_value=50.0, max_value=80.0),
-        roll_pitch_backlash_steps=f.number("roll_pitch_backlash_steps", 0.0, min_value=0.0),
-        missed_step_probability=f.number("missed_step_probability", 0.0, min_value=0.0, max_value=MAX_MISSED_STEP_PROBABILITY),
+        sample_rate_hz=f.number("sample_rate_hz", sd.sample_rate_hz, positive=True, max_value=MAX_SAMPLE_RATE_HZ),
+        base_tilt_deg=f.vector("base_tilt_deg", 2, sd.base_tilt_deg),
+        sensor_mount_tilt_deg=f.vector("sensor_mount_tilt_deg", 2, sd.sensor_mount_tilt_deg),
+        step_period_s=f.number("step_period_s", sd.step_period_s, positive=True),
+        yaw_backlash_steps=f.number("yaw_backlash_steps", sd.yaw_backlash_steps, min_value=0.0),
+        yaw_gear_ratio=f.number("yaw_gear_ratio", sd.yaw_gear_ratio, min_value=50.0, max_value=80.0),
+        roll_pitch_backlash_steps=f.number("roll_pitch_backlash_steps", sd.roll_pitch_backlash_steps, min_value=0.0),
+        missed_step_probability=f.number("missed_step_probability", sd.missed_step_probability, min_value=0.0, max_value=MAX_MISSED_STEP_PROBABILITY),
         temperature=temperature,
         vehicle=vehicle,
-        real_time=f.boolean("real_time", False),
+        real_time=f.boolean("real_time", sd.real_time),
         home_switches=tuple(switches),
     )
     f.reject_unknown()

@@ -111,7 +111,7 @@ def test_random_commands_and_params(service, src, target_system, target_componen
     for p in PARAMS:
         v = getattr(s.params, p.field)
         assert math.isfinite(v) or p.field == "latitude_deg"
-        assert p.low <= v <= p.high or p.field == "latitude_deg"
+        assert p.low <= v <= p.high or (p.none and v == 0) or p.field == "latitude_deg"
     if not (kind == "param_set" and for_us and src == 255):
         assert s.params == before
     assert not s.running and s.rig.world.yaw.motor_steps == 0
