@@ -35,8 +35,9 @@ def test_simulate_refuses_bad_arguments(tmp_path, capsys):
 
 
 def test_run_on_the_default_config_prints_heading_and_sigma(tmp_path, capsys, monkeypatch):
+    """The default config end to end (one lap of it: the text, not the accuracy, is what is checked here)."""
     monkeypatch.chdir(tmp_path)
-    assert main(["run", "--laps", "2"]) == 0
+    assert main(["run", "--laps", "1"]) == 0
     out = capsys.readouterr().out
     assert "heading" in out and "+-" in out and "truth" in out
     assert list((tmp_path / "north-finder-runs").glob("run-*/recording.yaml"))

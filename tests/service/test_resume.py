@@ -14,6 +14,7 @@ import pytest
 from svc_support import fast_config_file, serve_until
 
 from companion.storage.calibration_file import load_accel_calibration
+from companion.app.cli import main
 from companion.app.config import load_config
 from companion.northfinding.methods import estimate_heading
 from companion.northfinding.circular import wrap_180
@@ -23,6 +24,15 @@ from companion.app.runner import build_service
 from companion.service.stage_state import read_stage_intent
 
 RUN = "import sys; from companion.app.cli import main; sys.exit(main(['run', '--config', sys.argv[1], '--json']))"
+
+
+def run_again(cfg, capsys) -> tuple[int, dict, str]:
+    """The restart after the cut-short run: `north-finder run --json` in this process (the victim is the
+    subprocess; the run that picks up its journal needs no process of its own), (exit status, JSON, stderr)."""
+    capsys.readouterr()
+    rc = main(["run", "--config", str(cfg), "--json"])
+    out, err = capsys.readouterr()
+    return rc, json.loads(out), err
 
 
 def config(tmp_path):
@@ -40,7 +50,7 @@ def positions_done(root):
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
-def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
+def test_sigkill_at_a_random_point_then_restart(tmp_path, seed, capsys):
     """The journal at the moment of the kill decides the one right outcome: cut short while dwelling (or
     between moves) -> resumed in the same recording, every completed position byte-identical, heading
     equal to a replay; cut short while the turntable moved -> not resumed; if the yaw stage's move had not
@@ -71,9 +81,8 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
             assert read_journal(run_dir).state == "abandoned"
         finally:
             b.close()
-        done = subprocess.run([sys.executable, "-c", RUN, str(cfg)], capture_output=True, text=True, env=env, timeout=120)
-        assert done.returncode == 2 and "yaw stage position unknown" in done.stderr, done.stderr
-        said = json.loads(done.stdout)
+        rc, said, err = run_again(cfg, capsys)
+        assert rc == 2 and "yaw stage position unknown" in err, err
         assert said["heading_deg"] is None and said["stage"]["yaw_known"] is False and "moved from index" in said["stage"]["reason"]
         return
     if at_kill.moving:
@@ -87,9 +96,8 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
         finally:
             b.close()
         return
-    done = subprocess.run([sys.executable, "-c", RUN, str(cfg)], capture_output=True, text=True, env=env, timeout=120)
-    assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    rc, out, err = run_again(cfg, capsys)
+    assert rc == 0, err
     assert "NF: run resumed" in " ".join(out["events"])
     rec = read_recording(run_dir)
     after = rec.dwells()
@@ -110,7 +118,7 @@ def test_sigkill_at_a_random_point_then_restart(tmp_path, seed):
 
 
 @pytest.mark.parametrize("after_positions,delay_s", [(3, 0.0), (7, 0.013), (12, 0.031), (20, 0.057)])
-def test_sigterm_mid_run_stops_cleanly_and_the_journal_says_so(tmp_path, after_positions, delay_s):
+def test_sigterm_mid_run_stops_cleanly_and_the_journal_says_so(tmp_path, after_positions, delay_s, capsys):
     """SIGTERM at any point (mid-move included): the run stops between two stepper or dwell chunks, so
     the stages' position is known, the journal says `stopped`, and the next start resumes it."""
     cfg = config(tmp_path)
@@ -128,9 +136,8 @@ def test_sigterm_mid_run_stops_cleanly_and_the_journal_says_so(tmp_path, after_p
     j = read_journal(run_dir)
     assert j.state == "stopped" and "SIGTERM" in j.reason and not j.moving and j.positions_done >= after_positions
     before = read_recording(run_dir).dwells()
-    done = subprocess.run([sys.executable, "-c", RUN, str(cfg)], capture_output=True, text=True, env=env, timeout=120)
-    assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    rc, out, err = run_again(cfg, capsys)
+    assert rc == 0, err
     assert "NF: run resumed" in " ".join(out["events"])
     after = read_recording(run_dir).dwells()
     assert out["recording"] == str(run_dir) and read_journal(run_dir).state == "done" and len(after) == 34
