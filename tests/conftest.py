@@ -4,10 +4,16 @@ import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from companion.procedure.schedule import paper_schedule
 from companion.sim.rig import simulate_recording
 from companion.sim.scenario import SimScenario
+
+# No wall-clock deadline for property tests: on a loaded 2-core CI machine a 6 ms example can take 500 ms
+# (seen), and the examples are bounded by their count anyway.
+settings.register_profile("north-finder", deadline=None)
+settings.load_profile("north-finder")
 
 DATA = Path(__file__).resolve().parent / "data"
 GOLDEN = DATA / "golden-recording"

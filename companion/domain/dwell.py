@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.domain.vectors import vec3
+
 
 @dataclass(frozen=True, eq=False)
 class Dwell:
@@ -28,7 +30,7 @@ class Dwell:
     @property
     def gyro_mean_dps(self) -> tuple[float, float, float]:
         """Plain mean of each gyro axis (deg/s)."""
-        return tuple(float(np.mean(self.gyro_dps[:, k])) for k in range(3))
+        return vec3(np.mean(self.gyro_dps[:, k]) for k in range(3))
 
     @property
     def sample_interval_s(self) -> float:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import theilslopes
 
+from companion.domain.vectors import vec3
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.robust_kalman import (
     MAD_TO_SD,
@@ -56,7 +57,10 @@ def accel_temperature_fit(temp_c, centres_g, radii_g) -> TemperatureFit:
             keep[order[bad]] = False
     tk = t[keep]
     measured = bool(tk.size >= 2 and np.ptp(tk) >= MIN_SPREAD_C)
-    slopes_c, inter_c, slopes_r, inter_r = [], [], [], []
+    slopes_c: list[float] = []
+    inter_c: list[float] = []
+    slopes_r: list[float] = []
+    inter_r: list[float] = []
     for k in range(3):
         for values, slopes, inters in ((c[keep, k], slopes_c, inter_c), (r[keep, k], slopes_r, inter_r)):
             if measured:
@@ -65,7 +69,7 @@ def accel_temperature_fit(temp_c, centres_g, radii_g) -> TemperatureFit:
                 s, i = 0.0, float(np.mean(values))
             slopes.append(float(s))
             inters.append(float(i))
-    model = AccelTemperatureModel(tuple(slopes_c), tuple(inter_c), tuple(slopes_r), tuple(inter_r))
+    model = AccelTemperatureModel(vec3(slopes_c), vec3(inter_c), vec3(slopes_r), vec3(inter_r))
     return TemperatureFit(model, tuple(bool(x) for x in keep), measured, (float(tk.min()), float(tk.max())))
 
 

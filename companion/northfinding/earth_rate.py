@@ -43,7 +43,7 @@ def latitude_problem(latitude_deg) -> str | None:
     """Why this latitude cannot be used (None if it can): the text every layer puts in its error."""
     if isinstance(latitude_deg, bool) or not isinstance(latitude_deg, (int, float, np.floating, np.integer)) or not np.isfinite(latitude_deg):
         return f"must be a finite number of degrees, got {latitude_deg!r}"
-    if abs(latitude_deg) > MAX_ABS_LATITUDE_DEG:
+    if abs(float(latitude_deg)) > MAX_ABS_LATITUDE_DEG:
         return (f"{float(latitude_deg):g} deg is beyond +-{MAX_ABS_LATITUDE_DEG:g} deg: the horizontal Earth rate "
                 "(Omega cos L) vanishes near the poles, so no heading can be found there")
     return None

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from companion.domain.vectors import vec3
+
 
 @dataclass(frozen=True)
 class EllipsoidFit:
@@ -45,4 +47,4 @@ def ellipsoid_fit(points_g) -> EllipsoidFit:
     out = minimize(_cost, x0, args=(a,), jac=True, method="BFGS", options={"gtol": 1e-12, "maxiter": 2000})
     c, r = out.x[:3], np.abs(out.x[3:])
     res = 1.0 - np.sum(((a - c) / r) ** 2, axis=1)
-    return EllipsoidFit(tuple(map(float, c)), tuple(map(float, r)), float(np.sqrt(np.mean(res**2))), int(a.shape[0]))
+    return EllipsoidFit(vec3(c), vec3(r), float(np.sqrt(np.mean(res**2))), int(a.shape[0]))

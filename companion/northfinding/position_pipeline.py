@@ -6,6 +6,7 @@ The RKF filters the horizontal accelerometer axes; alpha_z enters the tilt corre
 """
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -96,7 +97,7 @@ def position_means_batch(dwells, accel_model: AccelTemperatureModel, params: Pap
     for members in groups.values():
         for i, means in zip(members, _equal_length_means([dwells[i] for i in members], accel_model, params)):
             out[i] = means
-    return out
+    return cast(list[PositionMeans], out)
 
 
 def _equal_length_means(dwells: list[Dwell], accel_model, params) -> list[PositionMeans]:

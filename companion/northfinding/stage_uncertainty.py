@@ -36,4 +36,4 @@ def sigma_parts_deg(estimate_sigma_deg: float, yaw_steps_per_rev: float, stage: 
         "mount_offset": stage.mount_offset_sd_deg,
     }
     total = math.sqrt(sum(v * v for v in parts.values()))
-    return {**parts, "total": total, "dominant": max(parts, key=parts.get)}
+    return {**parts, "total": total, "dominant": max(parts, key=lambda k: parts[k])}
