@@ -54,9 +54,9 @@ def service(tmp_path_factory):
     s.link = CapturingLink(b.link)
     s.pollers = ()
     d = dialect.load()
-    ap = d.MAVLink(None, 1, 1)
-    hb = ap.heartbeat_encode(12, 3, 0, 0, 3)
-    s._handle(_roundtrip(d, hb, 1, 1), s.clock.monotonic_s())
+    ap = d.MAVLink(None, 1, d.MAV_COMP_ID_AUTOPILOT1)
+    hb = ap.heartbeat_encode(d.MAV_TYPE_SUBMARINE, d.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, d.MAV_STATE_STANDBY)
+    s._handle(_roundtrip(d, hb, 1, d.MAV_COMP_ID_AUTOPILOT1), s.clock.monotonic_s())
     yield s, d
     b.close()
 

@@ -176,7 +176,7 @@ def main(argv=None) -> int:
             }
 
         # ---- a 90 deg re-alignment -----------------------------------------------------------
-        gcs.send(gcs.mav.param_set_encode(*TARGET, b"NF_MOUNT_YAW", -90.0, 9))
+        gcs.send(gcs.mav.param_set_encode(*TARGET, b"NF_MOUNT_YAW", -90.0, mavlink.MAV_PARAM_TYPE_REAL32))
         time.sleep(3.0)
         before = latest(observer.seen.attitude)[1]
         t = start()
@@ -187,7 +187,7 @@ def main(argv=None) -> int:
         figures["realignment"] = {"heading_deg": heading2, "ekf_before_deg": before, "change_deg": wrap180(heading2 - before),
                                   **settle_figures(observer.seen.attitude, t_text, heading2, before),
                                   "texts": [x for tt, s, c, x in observer.seen.texts if tt >= t and ("EKF" in x or "source" in x)][:10]}
-        gcs.send(gcs.mav.param_set_encode(*TARGET, b"NF_MOUNT_YAW", 0.0, 9))
+        gcs.send(gcs.mav.param_set_encode(*TARGET, b"NF_MOUNT_YAW", 0.0, mavlink.MAV_PARAM_TYPE_REAL32))
         time.sleep(2.0)
 
         # ---- SIGTERM ----------------------------------------------------------------------------

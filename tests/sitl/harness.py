@@ -22,6 +22,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from companion.mavlink import enums as mavlink
+
 SERVICE_PORT, OBSERVER_PORT, MAVPROXY_PORT, GCS_UDP_PORT = 5760, 5762, 5763, 14552
 HOME = "35.26,139.73,0,0"
 
@@ -121,7 +123,7 @@ class Listener:
             now = time.time()
             if self.heartbeat and now >= next_hb:
                 next_hb = now + 1.0
-                self.send(self.mav.heartbeat_encode(6, 8, 0, 0, 4))
+                self.send(self.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE))
             try:
                 m = self.conn.recv_match(blocking=True, timeout=0.1)
             except (OSError, ConnectionError):
