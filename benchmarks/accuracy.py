@@ -26,10 +26,10 @@ from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.gls_bound import heading_bound_deg
 from companion.northfinding.lap_subsets import rms_interval
 from companion.procedure.schedule import ordered_schedule, paper_schedule
-from companion.sim.monte_carlo import kalman_errors_by_laps, paper_errors_by_laps, simulate_dwells
-from companion.sim.noise_profile import load_noise_profile
-from companion.sim.scenario import SimScenario
-from companion.sim.temperature import TemperatureProfile
+from sim.monte_carlo import kalman_errors_by_laps, paper_errors_by_laps, simulate_dwells
+from sim.noise_profile import load_noise_profile
+from sim.scenario import SimScenario
+from sim.temperature import TemperatureProfile
 
 LAT, HEADING = 35.26, 101.25
 PROFILES = ("datasheet-mpu9250", "tactical-mems", "paper-mpu9250")

@@ -12,7 +12,7 @@ from companion.hardware.adxl355 import Adxl355, Adxl355Settings, SpiTransport
 from companion.hardware.axes import mounting_matrix
 from companion.hardware.mpu9250 import Mpu9250, Mpu9250Settings
 from companion.hardware.sampler import SampledImu
-from companion.sim.clock import VirtualClock
+from sim.clock import VirtualClock
 
 PI_ZERO2_SLOWDOWN = 8.0        # CPython on a 1 GHz Cortex-A53 vs this machine's core (assumption)
 IOCTL_S = 40e-6                # one i2c/spidev ioctl round trip on the Pi Zero 2 W (assumption)

@@ -22,8 +22,8 @@ from companion.northfinding.position_pipeline import (
     position_means_batch,
 )
 from companion.northfinding.robust_kalman import Q_GYRO_RATE, robust_kalman_filter
-from companion.sim.scenario import SimScenario
-from companion.sim.world import SimWorld
+from sim.scenario import SimScenario
+from sim.world import SimWorld
 
 
 def main() -> None:

@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 from companion.storage.recording import read_recording
-from companion.sim.rig import simulate_recording
-from companion.sim.scenario import SimScenario
+from sim.rig import simulate_recording
+from sim.scenario import SimScenario
 
 
 def main() -> None:

@@ -14,9 +14,9 @@ import numpy as np
 
 from companion.northfinding.cramer_rao import white_noise_bound_deg
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
-from companion.sim.monte_carlo import MonteCarloSpec, monte_carlo
-from companion.sim.noise_profile import load_noise_profile
-from companion.sim.scenario import SimScenario
+from sim.monte_carlo import MonteCarloSpec, monte_carlo
+from sim.noise_profile import load_noise_profile
+from sim.scenario import SimScenario
 
 
 def main() -> None:

@@ -29,10 +29,10 @@ from companion.app.plots import _pyplot, _save
 from companion.app.progress import Progress
 from companion.northfinding.position_pipeline import PaperPipelineParams
 from companion.storage.recording.summaries import summarise_recording
-from companion.sim.monte_carlo import MonteCarloSpec, monte_carlo_paper
-from companion.sim.noise_profile import load_noise_profile
-from companion.sim.rig import simulate_recording
-from companion.sim.scenario import SimScenario
+from sim.monte_carlo import MonteCarloSpec, monte_carlo_paper
+from sim.noise_profile import load_noise_profile
+from sim.rig import simulate_recording
+from sim.scenario import SimScenario
 
 PROFILES = ("paper-mpu9250", "datasheet-mpu9250", "tactical-mems")
 LAT, HEADING = 35.26, 101.25

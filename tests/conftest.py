@@ -7,8 +7,8 @@ import pytest
 from hypothesis import settings
 
 from companion.procedure.schedule import paper_schedule
-from companion.sim.rig import simulate_recording
-from companion.sim.scenario import SimScenario
+from sim.rig import simulate_recording
+from sim.scenario import SimScenario
 
 # No wall-clock deadline for property tests: on a loaded 2-core CI machine a 6 ms example can take 500 ms
 # (seen), and the examples are bounded by their count anyway.

@@ -4,7 +4,7 @@ import yaml
 from companion.app.config import CONFIG_VERSION, default_config_path, load_config
 from companion.domain.exceptions import ConfigError
 from companion.domain.shipped import shipped_config_dir
-from companion.sim.noise_profile import available_profiles, load_noise_profile
+from sim.noise_profile import available_profiles, load_noise_profile
 
 
 def _write(tmp_path, mutate):

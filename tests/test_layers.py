@@ -31,8 +31,9 @@ def test_the_picture_matches_the_layers_contract():
 
 
 def test_every_subpackage_is_in_a_layer():
+    """Every companion subpackage, and the simulator (top-level `sim`, the design card's layout), has its row."""
     placed = {m for row in contract_rows() for m in row}
-    packages = {p.parent.name for p in (ROOT / "companion").glob("*/__init__.py")}
+    packages = {p.parent.name for p in (ROOT / "companion").glob("*/__init__.py")} | {"sim"}
     assert packages == placed
 
 
@@ -40,7 +41,7 @@ def test_no_mavlink_number_is_written_by_hand():
     """MAVLink numbers come from the generated dialect (companion/mavlink/enums.py), never `MAV_X = 3`."""
     literal = re.compile(r"^\s*(?:MAV|MAVLINK|NORTH_FINDER)_\w+\s*=\s*-?\d", re.M)
     found = [f"{p.relative_to(ROOT)}:{text[:m.start()].count(chr(10)) + 1}"
-             for top in ("companion", "tests", "benchmarks") for p in (ROOT / top).rglob("*.py")
+             for top in ("companion", "sim", "tests", "benchmarks") for p in (ROOT / top).rglob("*.py")
              for text in [p.read_text()] for m in literal.finditer(text)]
     assert found == []
 

@@ -25,7 +25,7 @@ from companion.northfinding.position_pipeline import PaperPipelineParams
 from companion.app.progress import Progress
 from companion.storage.recording.summaries import summarise_recording
 from companion.app.report import format_result
-from companion.sim.scenario import MAX_MISSED_STEP_PROBABILITY, MAX_SAMPLE_RATE_HZ, MAX_SEED, samples_per_position_problem
+from sim.scenario import MAX_MISSED_STEP_PROBABILITY, MAX_SAMPLE_RATE_HZ, MAX_SEED, samples_per_position_problem
 
 MAX_ANALYZE_LAPS = 200
 MAX_CALIBRATION_SAMPLES = 10000
@@ -313,7 +313,7 @@ def _cmd_setup_autopilot(args) -> int:
 
     config = load_config(args.config)
     if config.simulation is not None and config.service.link == "sim":
-        from companion.sim.clock import VirtualClock
+        from sim.clock import VirtualClock
 
         clock = VirtualClock()
     else:
@@ -369,8 +369,8 @@ def _cmd_hw_check(args) -> int:
         lines = hw_check(settings, MonotonicClock(), lambda: open_i2c(settings.gyro.i2c_bus), lambda: open_accel_bus(settings),
                          request_stepper_lines)
     elif config.hardware == "emulated":
-        from companion.sim.emulated_rig import emulated_buses
-        from companion.sim.world import SimWorld
+        from sim.emulated_rig import emulated_buses
+        from sim.world import SimWorld
 
         world = SimWorld(config.simulation, stepper_time=False)
         _, _, requests, buses = emulated_buses(world, settings)
@@ -401,9 +401,9 @@ def _cmd_replay(args) -> int:
 def _cmd_simulate(args) -> int:
     from companion.storage.output_files import staged_directory
     from companion.procedure.schedule import Schedule, paper_schedule
-    from companion.sim.noise_profile import load_noise_profile
-    from companion.sim.rig import simulate_recording
-    from companion.sim.scenario import SimScenario
+    from sim.noise_profile import load_noise_profile
+    from sim.rig import simulate_recording
+    from sim.scenario import SimScenario
 
     load_noise_profile(args.profile)
     scenario = SimScenario(

@@ -111,7 +111,7 @@ def load_config(path=None) -> ServiceConfig:
     simulation = None
     rig = None
     if hardware in ("sim", "emulated"):
-        from companion.sim.scenario import samples_per_position_problem, scenario_from_fields
+        from sim.scenario import samples_per_position_problem, scenario_from_fields
 
         simulation = scenario_from_fields(root.section("simulation"), latitude)
         problem = samples_per_position_problem(schedule.dwell_s, simulation.sample_rate_hz)
@@ -132,7 +132,7 @@ def load_config(path=None) -> ServiceConfig:
         raise root.error("simulation", f"service.link {service.link!r} is a real autopilot, which keeps wall time: set simulation.real_time: true")
     simulated_autopilot = None
     if service.link == "sim":
-        from companion.sim.autopilot import sim_autopilot_config_from_fields
+        from sim.autopilot import sim_autopilot_config_from_fields
 
         simulated_autopilot = sim_autopilot_config_from_fields(root.section("simulated_autopilot", {}))
     else:

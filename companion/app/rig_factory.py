@@ -69,12 +69,12 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None, resto
     pr = config.procedure
     scenario = config.simulation
     if scenario is not None and profile:
-        from companion.sim.noise_profile import load_noise_profile
+        from sim.noise_profile import load_noise_profile
 
         load_noise_profile(profile)
         scenario = replace(scenario, profile=profile)
     if config.hardware == "sim":
-        from companion.sim.rig import build_sim_rig, sim_sensors
+        from sim.rig import build_sim_rig, sim_sensors
 
         rig = build_sim_rig(scenario, pr.release_coils_when_dwelling, pr.settle_s, base_heading=base_heading,
                             yaw_approach_steps=pr.yaw_approach_steps)
@@ -82,8 +82,8 @@ def open_configured_rig(config: ServiceConfig, profile: str | None = None, resto
         return ConfiguredRig("sim", rig.clock, rig.imu, rig.turntable, sim_sensors(scenario, rig.world.profile),
                              rig.world.sensor_heading_deg, world=rig.world, home_switches=_sim_homing(rig.world))
     if config.hardware == "emulated":
-        from companion.sim.emulated_rig import build_emulated_rig
-        from companion.sim.rig import sim_sensors
+        from sim.emulated_rig import build_emulated_rig
+        from sim.rig import sim_sensors
 
         em = build_emulated_rig(scenario, config.rig, base_heading=base_heading)
         _restore(em.world, restore_indices)

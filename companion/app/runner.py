@@ -86,7 +86,7 @@ def _build_service(config, profile, laps, on_event, with_ground_station, lock) -
     truth = None
     observers = ()
     if config.simulation is not None:
-        from companion.sim.vehicle_heading import BaseHeading, sitl_truth_listener
+        from sim.vehicle_heading import BaseHeading, sitl_truth_listener
 
         truth = BaseHeading(config.simulation.true_heading_deg)
         if sv.link != "sim":
@@ -147,13 +147,13 @@ def open_link(config, clock, truth=None, with_ground_station: bool = True):
     pollers = ()
     try:
         if sv.link == "sim":
-            from companion.sim.autopilot import DEFAULT_PARAMS, SimAutopilot
-            from companion.sim.ground_station import SimGroundStation
+            from sim.autopilot import DEFAULT_PARAMS, SimAutopilot
+            from sim.ground_station import SimGroundStation
 
             link = MavlinkLink("udpin:127.0.0.1:0", 1, sv.component_id, sv.signing_key, clock=clock)
             sa = config.simulated_autopilot
             if truth is None:
-                from companion.sim.vehicle_heading import BaseHeading
+                from sim.vehicle_heading import BaseHeading
 
                 truth = BaseHeading(0.0)
             autopilot = SimAutopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", truth, sv.mount_yaw_offset_deg,

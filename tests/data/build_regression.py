@@ -21,8 +21,8 @@ from companion.northfinding.cramer_rao import white_noise_bound_deg
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.methods import estimate_heading
 from companion.procedure.schedule import ordered_schedule
-from companion.sim.monte_carlo import MonteCarloSpec, monte_carlo
-from companion.sim.scenario import SimScenario
+from sim.monte_carlo import MonteCarloSpec, monte_carlo
+from sim.scenario import SimScenario
 from companion.storage.calibration_file import load_accel_calibration
 from companion.storage.recording.reader import read_recording
 

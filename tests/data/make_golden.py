@@ -14,8 +14,8 @@ from companion.storage.calibration_file import load_accel_calibration
 from companion.northfinding.paper_method import estimate_paper
 from companion.procedure.schedule import paper_schedule
 from companion.storage.recording.reader import read_recording
-from companion.sim.rig import simulate_recording
-from companion.sim.scenario import SimScenario
+from sim.rig import simulate_recording
+from sim.scenario import SimScenario
 
 HERE = Path(__file__).resolve().parent
 GOLDEN = HERE / "golden-recording"

@@ -11,8 +11,8 @@ from companion.hardware.adxl355 import (
     SpiTransport,
     accel_20bit,
 )
-from companion.sim.clock import VirtualClock
-from companion.sim.emulated_devices import EmulatedAdxl355
+from sim.clock import VirtualClock
+from sim.emulated_devices import EmulatedAdxl355
 
 G = 9.80665
 

@@ -13,9 +13,9 @@ from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.leveling import level_turntable
 from companion.procedure.schedule import paper_schedule
 from companion.procedure.turntable import Turntable
-from companion.sim.emulated_rig import build_emulated_rig, emulated_buses
-from companion.sim.scenario import SimScenario
-from companion.sim.world import SimWorld
+from sim.emulated_rig import build_emulated_rig, emulated_buses
+from sim.scenario import SimScenario
+from sim.world import SimWorld
 
 RATE_HZ = 20.0
 

@@ -6,8 +6,8 @@ from companion.hardware.gpio_stepper import (
     GpioStepper,
     StepperWiring,
 )
-from companion.sim.clock import VirtualClock
-from companion.sim.emulated_devices import EmulatedLineRequest
+from sim.clock import VirtualClock
+from sim.emulated_devices import EmulatedLineRequest
 
 
 def motor(mode="full", steps_per_rev=2048, **kw):

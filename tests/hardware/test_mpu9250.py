@@ -7,8 +7,8 @@ from hw_support import FixedSource
 from companion.domain.exceptions import SensorIdentityError, SensorIOError, SensorReadingError
 from companion.hardware import mpu9250 as mpu
 from companion.hardware.mpu9250 import Mpu9250, Mpu9250Settings, _int16, temp_raw_to_c
-from companion.sim.clock import VirtualClock
-from companion.sim.emulated_devices import EmulatedMpu9250
+from sim.clock import VirtualClock
+from sim.emulated_devices import EmulatedMpu9250
 
 IDENTITY = np.eye(3)
 

@@ -4,8 +4,8 @@ from hw_support import FixedSource, rig_settings
 
 from companion.domain.exceptions import SensorReadingError
 from companion.hardware.rig import RigBuses, open_rig
-from companion.sim.clock import VirtualClock
-from companion.sim.emulated_devices import EmulatedAdxl355, EmulatedLineRequest, EmulatedMpu9250
+from sim.clock import VirtualClock
+from sim.emulated_devices import EmulatedAdxl355, EmulatedLineRequest, EmulatedMpu9250
 
 G = 9.80665
 

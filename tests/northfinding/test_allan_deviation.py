@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from companion.northfinding.allan_deviation import allan_figures, pooled_allan
-from companion.sim.noise_profile import load_noise_profile
-from companion.sim.scenario import SimScenario
-from companion.sim.world import SimWorld
+from sim.noise_profile import load_noise_profile
+from sim.scenario import SimScenario
+from sim.world import SimWorld
 
 
 @pytest.mark.parametrize("name", ["paper-mpu9250", "datasheet-mpu9250", "tactical-mems"])

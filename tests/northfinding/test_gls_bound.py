@@ -4,7 +4,7 @@ import pytest
 from companion.northfinding.cramer_rao import white_noise_bound_deg
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.gls_bound import dwell_mean_covariance, heading_bound_deg
-from companion.sim.sensor_noise import SensorNoise
+from sim.sensor_noise import SensorNoise
 
 A = horizontal_earth_rate_dps(35.26)
 

@@ -9,9 +9,9 @@ from companion.northfinding.circular import wrap_180
 from companion.domain.dwell import Dwell
 from companion.northfinding.kalman_method import estimate_kalman
 from companion.procedure.schedule import Schedule, paper_schedule
-from companion.sim.monte_carlo import simulate_dwells
-from companion.sim.scenario import SimScenario
-from companion.sim.vehicle_motion import VehicleMotionSpec
+from sim.monte_carlo import simulate_dwells
+from sim.scenario import SimScenario
+from sim.vehicle_motion import VehicleMotionSpec
 
 LAT = 35.26
 TACTICAL_G = 1e-3

@@ -13,8 +13,8 @@ from companion.northfinding.phase_fit import lap_initial_azimuth
 from companion.northfinding.position_pipeline import PaperPipelineParams
 from companion.procedure.schedule import Schedule, paper_schedule
 from companion.storage.recording import read_recording
-from companion.sim.rig import simulate_recording
-from companion.sim.scenario import SimScenario
+from sim.rig import simulate_recording
+from sim.scenario import SimScenario
 
 LAT = 35.26
 A = horizontal_earth_rate_dps(LAT)

@@ -3,8 +3,8 @@
 from companion.storage.calibration_file import load_accel_calibration
 from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.schedule import paper_schedule
-from companion.sim.rig import build_sim_rig
-from companion.sim.scenario import SimScenario
+from sim.rig import build_sim_rig
+from sim.scenario import SimScenario
 
 
 def run_lap(slip_roll_at_position=None):

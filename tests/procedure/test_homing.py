@@ -10,9 +10,9 @@ from companion.domain.homing import HomingSpec
 from companion.procedure.homing import HomingFailed, find_home_edge
 from companion.procedure.turntable import Turntable
 from companion.service.stage_homing import home_yaw_with_switch
-from companion.sim.clock import VirtualClock
-from companion.sim.home_switch import SimHomeSwitch, SimHomeSwitchSpec
-from companion.sim.turntable import SimStepper, StepperSpec
+from sim.clock import VirtualClock
+from sim.home_switch import SimHomeSwitch, SimHomeSwitchSpec
+from sim.turntable import SimStepper, StepperSpec
 
 
 class _Stage:

@@ -6,10 +6,10 @@ from companion.domain.exceptions import TurntableError
 from companion.procedure.leveling import level_turntable
 from companion.domain.ports import ImuBlock
 from companion.procedure.turntable import Turntable
-from companion.sim.clock import VirtualClock
-from companion.sim.rig import build_sim_rig
-from companion.sim.scenario import SimScenario
-from companion.sim.vehicle_motion import VehicleMotionSpec
+from sim.clock import VirtualClock
+from sim.rig import build_sim_rig
+from sim.scenario import SimScenario
+from sim.vehicle_motion import VehicleMotionSpec
 
 
 def _rig(**kw):

@@ -6,8 +6,8 @@ from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.leveling import level_turntable
 from companion.procedure.schedule import ordered_schedule, paper_schedule
 from companion.procedure.stop_rule import StopRule
-from companion.sim.rig import build_sim_rig
-from companion.sim.scenario import SimScenario
+from sim.rig import build_sim_rig
+from sim.scenario import SimScenario
 
 
 def test_ordered_schedule_dwell_follows_the_allan_corner():

@@ -10,7 +10,7 @@ from svc_support import bundle, finished, serve_until
 
 from companion.northfinding.circular import wrap_180
 from companion.mavlink import enums as mavlink
-from companion.sim.ekf3_yaw import Ekf3Yaw
+from sim.ekf3_yaw import Ekf3Yaw
 
 
 def truth_error(b) -> float:
@@ -106,7 +106,7 @@ def test_with_the_same_yaw_source_in_both_sets_the_ekf_only_slews(tmp_path):
     """EK3_SRC2_YAW = 6 (what setup-autopilot used to set): the switch resets nothing; the operator is
     told at connect that the parameter is wrong, and the EKF's reported yaw rate on the static vehicle
     does not count as motion."""
-    from companion.sim.autopilot import CONFIGURED_PARAMS
+    from sim.autopilot import CONFIGURED_PARAMS
 
     b = bundle(tmp_path)
     try:

@@ -5,7 +5,7 @@ import math
 
 from svc_support import after, bundle, serve_until
 
-from companion.sim.vehicle_heading import BaseHeading, sitl_truth_listener
+from sim.vehicle_heading import BaseHeading, sitl_truth_listener
 from companion.mavlink import enums as mavlink
 
 
@@ -64,8 +64,8 @@ def test_sitl_truth_turns_the_simulated_rig():
     msg._header = apm.MAVLink_header(msg.id, srcSystem=1, srcComponent=1)
     listen(msg)
     assert truth.heading_deg == 340.0 and abs(truth.rate_dps - 2.0) < 1e-12 and truth.source == "SIMSTATE"
-    from companion.sim.scenario import SimScenario
-    from companion.sim.world import SimWorld
+    from sim.scenario import SimScenario
+    from sim.world import SimWorld
 
     world = SimWorld(SimScenario(latitude_deg=35.26, true_heading_deg=101.25, profile="ideal", seed=1, sample_rate_hz=10.0),
                      base_heading=truth)

@@ -7,7 +7,7 @@ from svc_support import after, bundle, serve_until
 
 from companion.service.params import PARAMS
 from companion.mavlink import enums as mavlink
-from companion.sim.ground_station import SimGroundStation
+from sim.ground_station import SimGroundStation
 
 KEY = "42" * 32
 

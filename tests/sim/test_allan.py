@@ -10,10 +10,10 @@ import allantools
 import numpy as np
 import pytest
 
-from companion.sim.bias_instability import flat_floor_sum, gauss_markov_avar
-from companion.sim.noise_profile import load_noise_profile
-from companion.sim.scenario import SimScenario
-from companion.sim.world import SimWorld
+from sim.bias_instability import flat_floor_sum, gauss_markov_avar
+from sim.noise_profile import load_noise_profile
+from sim.scenario import SimScenario
+from sim.world import SimWorld
 
 RATE_HZ = 5.0
 HOURS = 8.0

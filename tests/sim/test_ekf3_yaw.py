@@ -5,7 +5,7 @@ import math
 import pytest
 
 from companion.northfinding.circular import wrap_180
-from companion.sim.ekf3_yaw import SLEW_LIMIT_DPS, Ekf3Yaw, ext_nav_yaw_noise_rad
+from sim.ekf3_yaw import SLEW_LIMIT_DPS, Ekf3Yaw, ext_nav_yaw_noise_rad
 
 DT = 0.1
 

@@ -11,8 +11,8 @@ from companion.procedure.north_finding_run import run_acquisition
 from companion.storage.recording.writer import RecordingStore
 from companion.procedure.schedule import ordered_schedule
 from companion.storage.recording.reader import read_recording
-from companion.sim.rig import build_sim_rig, sim_sensors
-from companion.sim.scenario import SimScenario
+from sim.rig import build_sim_rig, sim_sensors
+from sim.scenario import SimScenario
 
 
 class _Believed:

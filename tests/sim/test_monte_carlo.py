@@ -4,8 +4,8 @@ from companion.northfinding.circular import wrap_180
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.phase_fit import lap_initial_azimuth
 from companion.procedure.schedule import paper_schedule
-from companion.sim.monte_carlo import MonteCarloSpec, monte_carlo_paper
-from companion.sim.scenario import SimScenario
+from sim.monte_carlo import MonteCarloSpec, monte_carlo_paper
+from sim.scenario import SimScenario
 
 
 def test_ideal_runs_give_exactly_the_fit_bias_at_every_k():

@@ -14,12 +14,12 @@ from companion.northfinding.earth_rate import (
 from companion.procedure.leveling import level_turntable, tilt_deg
 from companion.procedure.schedule import paper_schedule
 from companion.storage.recording import read_recording
-from companion.sim.noise_profile import load_noise_profile
-from companion.sim.rig import build_sim_rig, simulate_recording
-from companion.sim.rotations import tilt_of_z_deg
-from companion.sim.scenario import SimScenario
-from companion.sim.temperature import TemperatureProfile
-from companion.sim.vehicle_motion import VehicleMotionSpec
+from sim.noise_profile import load_noise_profile
+from sim.rig import build_sim_rig, simulate_recording
+from sim.rotations import tilt_of_z_deg
+from sim.scenario import SimScenario
+from sim.temperature import TemperatureProfile
+from sim.vehicle_motion import VehicleMotionSpec
 
 LAT = 35.26
 

@@ -16,7 +16,7 @@ from companion.hardware import adxl355 as adx
 from companion.hardware import mpu9250 as mpu
 from companion.hardware.gpio_stepper import SEQUENCES
 from companion.domain.units import STANDARD_GRAVITY_MPS2
-from companion.sim.world import SimWorld
+from sim.world import SimWorld
 
 
 class PhysicsSource:

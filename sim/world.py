@@ -14,16 +14,16 @@ from companion.storage.calibration_file import load_accel_calibration
 from companion.domain.units import STANDARD_GRAVITY_MPS2
 from companion.northfinding.earth_rate import earth_rate_ned_dps
 from companion.domain.ports import ImuBlock
-from companion.sim.clock import PacedClock, VirtualClock
-from companion.sim.home_switch import SimHomeSwitch
-from companion.sim.noise_profile import NoiseProfile, load_noise_profile
-from companion.sim.rotations import heading_of_x_deg, rot_x, rot_y, rot_z
-from companion.sim.scenario import SimScenario
-from companion.sim.sensor_noise import SensorNoise
-from companion.sim.temperature import SensorTemperature
-from companion.sim.turntable import SimStepper, StepperSpec
-from companion.sim.vehicle_heading import BaseHeading
-from companion.sim.vehicle_motion import VehicleMotion
+from sim.clock import PacedClock, VirtualClock
+from sim.home_switch import SimHomeSwitch
+from sim.noise_profile import NoiseProfile, load_noise_profile
+from sim.rotations import heading_of_x_deg, rot_x, rot_y, rot_z
+from sim.scenario import SimScenario
+from sim.sensor_noise import SensorNoise
+from sim.temperature import SensorTemperature
+from sim.turntable import SimStepper, StepperSpec
+from sim.vehicle_heading import BaseHeading
+from sim.vehicle_motion import VehicleMotion
 
 MPU9250_TEMP_LSB_PER_C = 333.87
 

@@ -22,9 +22,9 @@ from companion.northfinding.paper_method import estimate_paper, position_matrix
 from companion.procedure.acquisition import DwellCollector, record_laps
 from companion.procedure.leveling import level_turntable
 from companion.procedure.schedule import Schedule, paper_schedule
-from companion.sim.noise_profile import NoiseProfile, load_noise_profile
-from companion.sim.rig import build_sim_rig
-from companion.sim.scenario import SimScenario
+from sim.noise_profile import NoiseProfile, load_noise_profile
+from sim.rig import build_sim_rig
+from sim.scenario import SimScenario
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,9 @@
 from dataclasses import dataclass, field
 
 from companion.domain.yaml_fields import defaults_of
-from companion.sim.home_switch import SimHomeSwitchSpec
-from companion.sim.temperature import TemperatureProfile
-from companion.sim.vehicle_motion import VehicleMotionSpec
+from sim.home_switch import SimHomeSwitchSpec
+from sim.temperature import TemperatureProfile
+from sim.vehicle_motion import VehicleMotionSpec
 
 MAX_SAMPLE_RATE_HZ = 4000.0
 MAX_MISSED_STEP_PROBABILITY = 0.5

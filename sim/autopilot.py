@@ -46,8 +46,8 @@ from companion.mavlink.enums import (
     MAV_TYPE_SUBMARINE,
     SUB_MODE_MANUAL,
 )
-from companion.sim.ekf3_yaw import Ekf3Yaw, ext_nav_yaw_noise_rad
-from companion.sim.vehicle_heading import BaseHeading
+from sim.ekf3_yaw import Ekf3Yaw, ext_nav_yaw_noise_rad
+from sim.vehicle_heading import BaseHeading
 
 TILT_ALIGN_S = 5.0
 HEALTH_TIMEOUT_S = 0.3

@@ -14,10 +14,10 @@ from companion.procedure.north_finding_run import AcquisitionRun, run_acquisitio
 from companion.storage.recording.writer import RecordingStore
 from companion.procedure.schedule import Schedule, paper_schedule
 from companion.procedure.turntable import Turntable
-from companion.sim.noise_profile import NoiseProfile
-from companion.sim.scenario import SimScenario
-from companion.sim.vehicle_heading import BaseHeading
-from companion.sim.world import SimImu, SimWorld
+from sim.noise_profile import NoiseProfile
+from sim.scenario import SimScenario
+from sim.vehicle_heading import BaseHeading
+from sim.world import SimImu, SimWorld
 
 
 @dataclass

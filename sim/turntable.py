@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.sim.clock import VirtualClock
+from sim.clock import VirtualClock
 
 
 @dataclass(frozen=True)

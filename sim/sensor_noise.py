@@ -9,7 +9,7 @@ transition of each process, so the Allan curve is honoured whatever the schedule
 import numpy as np
 from scipy.signal import lfilter
 
-from companion.sim.bias_instability import flat_floor_sum
+from sim.bias_instability import flat_floor_sum
 
 _SMALL_BLOCK = 64
 

@@ -10,16 +10,16 @@ from dataclasses import dataclass
 from companion.hardware.axes import mounting_matrix
 from companion.hardware.rig import HardwareRig, RigBuses, open_rig
 from companion.hardware.settings import RigSettings
-from companion.sim.emulated_devices import (
+from sim.emulated_devices import (
     EmulatedAdxl355,
     EmulatedInputLineRequest,
     EmulatedLineRequest,
     EmulatedMpu9250,
     PhysicsSource,
 )
-from companion.sim.noise_profile import NoiseProfile
-from companion.sim.scenario import SimScenario
-from companion.sim.world import SimWorld
+from sim.noise_profile import NoiseProfile
+from sim.scenario import SimScenario
+from sim.world import SimWorld
 
 
 @dataclass
