@@ -31,6 +31,8 @@ MAX_BASE_TILT_DEG = 90.0
 MAX_INJECT_FOR_S = 30 * 86400.0
 
 
+EXIT_REJECTED = 3
+
 def main(argv=None) -> int:
     try:
         args = _parser().parse_args(argv)
@@ -393,7 +395,7 @@ def _cmd_replay(args) -> int:
     result = estimate_heading(args.method, rec.stats, rec.meta.latitude_deg, accel_model, pipeline,
                               sensors=rec.meta.sensors, bias_epochs_s=rec.restarts_after_s)
     _print_result(result, rec.meta.truth_heading_deg, args.json, {"recording": str(rec.directory), "warnings": list(rec.warnings)})
-    return 0
+    return 0 if result.usable else EXIT_REJECTED
 
 
 def _cmd_simulate(args) -> int:
@@ -507,10 +509,15 @@ def _report_run(args, bundle, events, wall_s: float) -> int:
     virtual_h = (service.clock.monotonic_s() - service.started_s) / 3600.0
     if not outcome.ok:
         if args.json:
-            print(json_text({"ok": False, "reason": outcome.reason, "recording": str(outcome.recording), "stage": _stage_json(service),
-                             "events": events}))
+            d = {"ok": False, "reason": outcome.reason, "recording": str(outcome.recording), "stage": _stage_json(service), "events": events}
+            if outcome.result is not None:
+                d["estimate"] = outcome.result.to_dict()
+                d["quality"], d["quality_reasons"] = outcome.result.quality, list(outcome.result.quality_reasons)
+            print(json_text(d))
         else:
             print(f"alignment failed: {outcome.reason}")
+            if outcome.result is not None:
+                print(format_result(outcome.result, outcome.truth_heading_deg))
         return 2
     extra = {"recording": str(outcome.recording), "hardware": bundle.rig.kind, "stop_reason": outcome.reason,
              "vehicle_heading_deg": outcome.heading_deg, "vehicle_sigma_deg": outcome.sigma_deg, "sigma_parts_deg": outcome.sigma_parts_deg,

@@ -4,6 +4,8 @@ from companion.exceptions import MethodInputError
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.heading_result import HeadingResult
 from companion.northfinding.kalman_method import G_SENSITIVITY_KEY, estimate_kalman
+from companion.northfinding.dwell_stats import as_dwell_stats
+from companion.northfinding.model_check import apply_check, check_estimate, earth_rate_fit_dwells, stuck_reason
 from companion.northfinding.position_pipeline import PaperPipelineParams
 
 METHOD_NAMES = ("paper", "kalman")
@@ -24,8 +26,25 @@ def estimate_heading(
     if method == "paper":
         from companion.northfinding.paper_method import estimate_paper
 
-        return estimate_paper(dwells, latitude_deg, accel_model, pipeline)
+        stats = as_dwell_stats(dwells, accel_model, pipeline)
+        return check_paper(estimate_paper(stats, latitude_deg, accel_model, pipeline), stats, latitude_deg)
     if method == "kalman":
         g = (sensors or {}).get(G_SENSITIVITY_KEY)
         return estimate_kalman(dwells, latitude_deg, accel_model, None if g is None else float(g), tuple(bias_epochs_s))
     raise MethodInputError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")
+
+
+def check_paper(result: HeadingResult, stats, latitude_deg: float) -> HeadingResult:
+    """The model check of the paper's method (model_check.py): the Earth-rate amplitude of a
+    free-amplitude fit to the robust means of the dwells it used, the observability of those positions, a stuck
+    gyro; and, since the paper has no rule to leave a faulty dwell out, a rejection when it used one."""
+    used = [p for p in result.positions if not p.missing_reason]
+    by_key = {(d.lap, d.position): d for d in stats}
+    used_stats = [by_key[(p.lap, p.position)] for p in used if (p.lap, p.position) in by_key]
+    fit = earth_rate_fit_dwells([d.lap for d in used_stats], [d.yaw_deg for d in used_stats],
+                                [d.summary.gyro_mean_dps[:2] for d in used_stats])
+    faulty = {(d.lap, d.position): d.health.problems() for d in stats if d.health.problems()}
+    bad = [f"lap {p.lap} position {p.position}: {'; '.join(faulty[(p.lap, p.position)])}" for p in used if (p.lap, p.position) in faulty]
+    stuck = stuck_reason(stats) or (f"method paper used {len(bad)} dwell(s) with sensor faults (it cannot leave them out); first: {bad[0]}"
+                                    if bad else "")
+    return apply_check(result, check_estimate(result, latitude_deg, [p.yaw_deg for p in used], fit, None, stuck))

@@ -22,6 +22,13 @@
       <entry value="6" name="NORTH_FINDER_STATE_STAGE_UNKNOWN"><description>The yaw stage's position is unknown (a crash during a move, a slipped stage, never homed): nothing is injected and no run starts until it is homed (MAV_CMD_NORTH_FINDER_HOMED), except one that homes it with its switch first.</description></entry>
       <entry value="7" name="NORTH_FINDER_STATE_HOMING"><description>Homing the yaw stage with its home switch (a search move, then a fine approach to the switch's edge).</description></entry>
     </enum>
+    <enum name="NORTH_FINDER_QUALITY">
+      <description>The model check's verdict on the latest heading estimate (docs/reliability.md).</description>
+      <entry value="0" name="NORTH_FINDER_QUALITY_NONE"><description>No estimate yet.</description></entry>
+      <entry value="1" name="NORTH_FINDER_QUALITY_OK"><description>The data agree with the model: the heading and sigma may be used.</description></entry>
+      <entry value="2" name="NORTH_FINDER_QUALITY_DEGRADED"><description>A check failed mildly: sigma is inflated by a stated factor (STATUSTEXT says why); injected only where the configuration allows it.</description></entry>
+      <entry value="3" name="NORTH_FINDER_QUALITY_REJECTED"><description>The data contradict the model (wrong latitude, a vehicle that turned, a stuck gyro, ...): no heading; STATUSTEXT says why.</description></entry>
+    </enum>
     <enum name="MAV_CMD">
       <entry value="42910" name="MAV_CMD_NORTH_FINDER_START" hasLocation="false" isDestination="false">
         <description>Start a north-finding run on the north-finder companion (component 191). Answered with COMMAND_ACK MAV_RESULT_IN_PROGRESS (progress 0-100: the fraction of the expected time to the target sigma) during the run, then ACCEPTED (result_param2 = heading in centidegrees) or FAILED/DENIED/CANCELLED with a STATUSTEXT saying why; cancel with MAV_CMD_NORTH_FINDER_CANCEL (or COMMAND_CANCEL where it arrives). 0 in a parameter means "the configured value".</description>
@@ -74,6 +81,8 @@
       <field type="float" name="roll" units="deg">Turntable roll after leveling; NaN before.</field>
       <field type="float" name="pitch" units="deg">Turntable pitch after leveling; NaN before.</field>
       <field type="float" name="temperature" units="degC">Gyro temperature; NaN if unknown.</field>
+      <extensions/>
+      <field type="uint8_t" name="quality" enum="NORTH_FINDER_QUALITY">The model check's verdict on the latest estimate (of this run while it lasts).</field>
     </message>
   </messages>
 </mavlink>

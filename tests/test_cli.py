@@ -14,9 +14,11 @@ def test_simulate_then_replay_json(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     for key in ("heading_deg", "laps", "per_lap_heading_deg", "method", "sigma_deg", "truth_heading_deg"):
         assert key in d
-    assert d["method"] == "kalman" and d["laps"] == 1
-    assert main(["replay", str(out), "--json", "--method", "paper"]) == 0
-    assert json.loads(capsys.readouterr().out)["method"] == "paper"
+    assert d["method"] == "kalman" and d["laps"] == 1 and d["quality"] == "ok" and d["quality_reasons"] == []
+    assert main(["replay", str(out), "--json", "--method", "paper"]) == 3
+    d = json.loads(capsys.readouterr().out)
+    assert d["method"] == "paper" and d["quality"] == "rejected" and d["heading_deg"] is None and d["sigma_deg"] is None
+    assert d["quality_reasons"] == ["the method gave no uncertainty"]
     assert main(["replay", str(out)]) == 0
     text = capsys.readouterr().out
     assert "heading" in text and "truth" in text

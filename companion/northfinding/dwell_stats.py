@@ -5,7 +5,7 @@ with the number of dwells (about 3 kB each), never with the number of samples. T
 timing (first and last sample, median spacing, count), the plain gyro means (the carry's vertical rate),
 the mean temperature, our estimator's robust summary (dwell_summary.py: robust gyro means and scatter,
 tilt from Eq. 3), the successive 1-s block-mean differences of gyro x and y that the white-noise
-density pools (cramer_rao.py), and, when the paper's pipeline is asked for, its per-position result
+density pools (cramer_rao.py), the gyro's health counts (sensor_health.py), and, when the paper's pipeline is asked for, its per-position result
 (Eq. 3-11, position_pipeline.py). The accelerometer model and the pipeline constants it was made with
 travel with it, so a summary is never used with another model.
 """
@@ -18,6 +18,7 @@ from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.cramer_rao import ALLAN_TAU_S, block_mean_differences
 from companion.northfinding.dwell import Dwell
 from companion.northfinding.dwell_summary import DwellSummary, summarise_dwell
+from companion.northfinding.sensor_health import GyroHealth, gyro_health
 from companion.northfinding.position_pipeline import (
     PaperPipelineParams,
     PositionMeans,
@@ -43,6 +44,7 @@ class DwellStats:
     paper: PositionMeans | None
     accel_model: AccelTemperatureModel
     pipeline: PaperPipelineParams | None
+    health: GyroHealth
 
 
 def summarise_dwells(dwells, accel_model: AccelTemperatureModel, pipeline: PaperPipelineParams | None = None) -> list[DwellStats]:
@@ -57,7 +59,7 @@ def summarise_dwells(dwells, accel_model: AccelTemperatureModel, pipeline: Paper
             gyro_mean_dps=d.gyro_mean_dps, temp_mean_c=float(np.mean(d.temp_c)),
             summary=summarise_dwell(d, accel_model),
             noise_diffs_dps=np.column_stack([block_mean_differences(d.gyro_dps[:, k], d.sample_interval_s, ALLAN_TAU_S) for k in (0, 1)]),
-            paper=p, accel_model=accel_model, pipeline=pipeline,
+            paper=p, accel_model=accel_model, pipeline=pipeline, health=gyro_health(d.t_s, d.gyro_dps),
         )
         for d, p in zip(dwells, paper)
     ]

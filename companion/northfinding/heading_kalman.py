@@ -66,6 +66,10 @@ class KalmanHeading:
     drift: tuple[AxisDrift, AxisDrift]
     weights: np.ndarray
     measurements_dps: np.ndarray
+    rate_uv_dps: tuple[float, float]
+    rate_uv_cov_dps2: np.ndarray
+    innovation_chi2: float
+    innovation_count: int
 
 
 def drift_grid() -> list[AxisDrift]:
@@ -115,7 +119,10 @@ def _measurements(summaries, latitude_deg, white_noise_dps_rthz) -> _Measurement
 
 def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDrift], use=(True, True), g_sensitivity_sd: float = 0.0,
                 bias_epochs_s: tuple[float, ...] = ()):
-    """The filter for g model pairs at once. Returns loglik (g,), snapshots after each lap, weights.
+    """The filter for g model pairs at once. Returns loglik (g,), snapshots after each lap, weights, and
+    the sum over all scalar measurements of the squared standardised innovations (g,) with their count:
+    with the right model the innovations are white with variance s, so that sum is chi-square with as
+    many degrees of freedom as measurements (model_check.py tests it).
 
     State: u, v, then per axis: constant bias, temperature coefficient, random walk, g-sensitivity to
     the two horizontal gravity components, and one state per Gauss-Markov component of the floor slower
@@ -159,6 +166,8 @@ def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDr
     tau_flat = np.concatenate([tau_s, tau_s])
     rw_cols = [idx(0, 2), idx(1, 2)]
     loglik = np.zeros(g)
+    nis = np.zeros(g)
+    n_scalar = 0
     n = m.t.size
     weights = np.ones((n, 2))
     snapshots = []
@@ -193,6 +202,8 @@ def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDr
             sv = ph_ @ h + rr
             nu = z - x @ h
             std = np.abs(nu) / np.sqrt(sv)
+            nis += std**2
+            n_scalar += 1
             w = np.where(std > HUBER_C, HUBER_C / np.maximum(std, 1e-300), 1.0)
             loglik += -0.5 * np.log(sv) - np.where(std > HUBER_C, HUBER_C * std - 0.5 * HUBER_C**2, 0.5 * std**2)
             gain = ph_ / (ph_ @ h + rr / w)[:, None]
@@ -201,7 +212,7 @@ def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDr
             weights[j, axis] = float(np.median(w))
         if j == n - 1 or m.lap[j + 1] != m.lap[j]:
             snapshots.append((int(m.lap[j]), x[:, :2].copy(), p[:, :2, :2].copy(), loglik.copy()))
-    return loglik, snapshots, weights
+    return loglik, snapshots, weights, nis, n_scalar
 
 
 def heading_kalman(
@@ -223,20 +234,24 @@ def heading_kalman(
         grid = drift_grid()
         top = []
         for axis in (0, 1):
-            ll, _, _ = _run_filter(m, grid, grid, use=(axis == 0, axis == 1), g_sensitivity_sd=g_sensitivity_sd_dps_per_g,
-                                   bias_epochs_s=bias_epochs_s)
+            ll = _run_filter(m, grid, grid, use=(axis == 0, axis == 1), g_sensitivity_sd=g_sensitivity_sd_dps_per_g,
+                                   bias_epochs_s=bias_epochs_s)[0]
             top.append([grid[i] for i in np.argsort(ll)[::-1][:TOP_MODELS_PER_AXIS]])
         pairs_x = [a for a in top[0] for _ in top[1]]
         pairs_y = [b for _ in top[0] for b in top[1]]
-    loglik, snaps, weights = _run_filter(m, pairs_x, pairs_y, g_sensitivity_sd=g_sensitivity_sd_dps_per_g, bias_epochs_s=bias_epochs_s)
+    loglik, snaps, weights, nis, n_scalar = _run_filter(m, pairs_x, pairs_y, g_sensitivity_sd=g_sensitivity_sd_dps_per_g,
+                                                        bias_epochs_s=bias_epochs_s)
     laps, heads, sigmas = [], [], []
     for lap, x, p, ll in snaps:
-        hd, sd = _heading(*_model_average(x, p, ll))
+        mean, cov = _model_average(x, p, ll)
+        hd, sd = _heading(mean, cov)
         laps.append(lap)
         heads.append(hd)
         sigmas.append(sd)
     best = int(np.argmax(loglik))
-    return KalmanHeading(tuple(laps), tuple(heads), tuple(sigmas), (pairs_x[best], pairs_y[best]), weights, np.column_stack([m.zx, m.zy]))
+    return KalmanHeading(tuple(laps), tuple(heads), tuple(sigmas), (pairs_x[best], pairs_y[best]), weights, np.column_stack([m.zx, m.zy]),
+                         rate_uv_dps=(float(mean[0]), float(mean[1])), rate_uv_cov_dps2=cov[:2, :2].copy(),
+                         innovation_chi2=float(nis[best]), innovation_count=n_scalar)
 
 
 def _model_average(x: np.ndarray, p: np.ndarray, loglik: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -2,6 +2,10 @@
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from companion.northfinding.model_check import ModelCheck
 
 RESULT_FORMAT_VERSION = 1
 
@@ -38,6 +42,22 @@ class HeadingResult:
     notes: tuple[str, ...] = field(default_factory=tuple)
     heading_after_lap_deg: tuple[float, ...] = ()
     sigma_after_lap_deg: tuple[float, ...] = ()
+    check: "ModelCheck | None" = None
+
+    @property
+    def quality(self) -> str:
+        """The model check's verdict (ok, degraded, rejected), "unchecked" before model_check.apply_check."""
+        return "unchecked" if self.check is None else self.check.quality.value
+
+    @property
+    def quality_reasons(self) -> tuple[str, ...]:
+        return () if self.check is None else self.check.reasons
+
+    @property
+    def usable(self) -> bool:
+        """A heading that may be used: checked, not rejected, finite, with a positive sigma."""
+        return (self.check is not None and self.quality != "rejected" and math.isfinite(self.heading_deg)
+                and self.sigma_deg is not None and math.isfinite(self.sigma_deg) and self.sigma_deg > 0)
 
     @property
     def positions_missing(self) -> tuple[PositionReport, ...]:
@@ -51,6 +71,9 @@ class HeadingResult:
             "heading_deg": _num(self.heading_deg),
             "sigma_deg": _num(self.sigma_deg),
             "sigma_kind": self.sigma_kind,
+            "quality": self.quality,
+            "quality_reasons": list(self.quality_reasons),
+            "model_check": None if self.check is None else self.check.to_dict(),
             "latitude_deg": self.latitude_deg,
             "laps": self.laps_used,
             "laps_total": self.laps_total,

@@ -1,8 +1,11 @@
 """Our method end to end ("kalman", the default): dwells -> robust summaries -> drift Kalman filter.
 
 Any schedule is accepted (the data's yaw_deg says where each position was). A dwell whose own gyro
-scatter is more than 3 times the recording's median (the vehicle moved or was touched) is left out and
-reported; so is a dwell shorter than 1 s. per_lap_heading_deg are independent one-lap estimates (same
+scatter is more than 3 times the recording's median (the vehicle moved or was touched; scatter below
+SCATTER_FLOOR_DPS, far under any gyro's noise, counts as none, so a noise-free simulation's rounding
+is not a disturbance) is left out and reported; so is a dwell shorter than 1 s and one whose gyro
+samples are faulty (non-finite, out of range, saturated, quantised, mostly missing: sensor_health.py).
+The estimate then goes through the model check (model_check.py) and carries its verdict. per_lap_heading_deg are independent one-lap estimates (same
 drift rates); the result's heading and sigma use every lap.
 """
 
@@ -14,11 +17,13 @@ from companion.northfinding.cramer_rao import white_noise_density
 from companion.northfinding.dwell_stats import as_dwell_stats
 from companion.northfinding.heading_kalman import heading_kalman
 from companion.northfinding.heading_result import HeadingResult, PositionReport
+from companion.northfinding.model_check import InnovationTest, apply_check, check_estimate, earth_rate_fit_uv, stuck_reason
 
 METHOD_NAME = "kalman"
 MPU9250_G_SENSITIVITY_DPS_PER_G = 0.1
 G_SENSITIVITY_KEY = "gyro_g_sensitivity_dps_per_g"
 DISTURBED_FACTOR = 3.0
+SCATTER_FLOOR_DPS = 1e-6
 MIN_DWELL_S = 1.0
 
 
@@ -35,13 +40,16 @@ def estimate_kalman(
         raise MethodInputError("no dwell to estimate from")
     dwells = as_dwell_stats(dwells, accel_model)
     summaries = [d.summary for d in dwells]
-    scatter = np.array([max(s.gyro_sd_dps[0], s.gyro_sd_dps[1]) for s in summaries])
-    typical = float(np.median(scatter))
+    faults = [d.health.problems() for d in dwells]
+    scatter = np.array([max(s.gyro_sd_dps[0], s.gyro_sd_dps[1]) if not f else np.nan for s, f in zip(summaries, faults)])
+    typical = max(float(np.nanmedian(scatter)) if np.isfinite(scatter).any() else 0.0, SCATTER_FLOOR_DPS)
     reasons = []
-    for s, sc in zip(summaries, scatter):
-        if s.duration_s < MIN_DWELL_S:
+    for s, sc, f in zip(summaries, scatter, faults):
+        if f:
+            reasons.append("sensor fault: " + "; ".join(f))
+        elif s.duration_s < MIN_DWELL_S:
             reasons.append(f"dwell {s.duration_s:.2f} s is shorter than {MIN_DWELL_S:g} s")
-        elif typical > 0 and sc > DISTURBED_FACTOR * typical:
+        elif sc > DISTURBED_FACTOR * typical:
             reasons.append(f"disturbed: gyro scatter {sc:.3g} deg/s is {sc / typical:.1f}x the recording's median")
         else:
             reasons.append("")
@@ -75,7 +83,7 @@ def estimate_kalman(
             for ax, d in zip(("gx", "gy"), k.drift)
         ),
     ) + ((g_note,) if g_note else ()) + ((f"gyro biases estimated afresh after {len(bias_epochs_s)} restart(s)",) if bias_epochs_s else ())
-    return HeadingResult(
+    result = HeadingResult(
         method=METHOD_NAME,
         heading_deg=k.heading_deg[-1],
         sigma_deg=k.sigma_deg[-1],
@@ -89,3 +97,6 @@ def estimate_kalman(
         heading_after_lap_deg=k.heading_deg,
         sigma_after_lap_deg=k.sigma_deg,
     )
+    check = check_estimate(result, latitude_deg, [s.yaw_deg for s in used], earth_rate_fit_uv(k.rate_uv_dps, k.rate_uv_cov_dps2),
+                           InnovationTest(k.innovation_chi2, k.innovation_count), stuck_reason(dwells))
+    return apply_check(result, check)

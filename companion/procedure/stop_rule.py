@@ -1,5 +1,7 @@
 """The stop rule: after each lap, estimate; stop when the reported sigma is below the target, when the
-acquisition has lasted the time limit, or at the lap limit, and say which ended it."""
+acquisition has lasted the time limit, or at the lap limit, and say which ended it. Only a usable
+estimate (the model check did not reject it: model_check.py) can reach the target; a degraded one does
+so with its inflated sigma."""
 
 import math
 from dataclasses import dataclass
@@ -19,6 +21,8 @@ class StopDecision:
     heading_deg: float | None
     sigma_deg: float | None
     elapsed_s: float
+    quality: str = "none"
+    quality_reasons: tuple[str, ...] = ()
 
 
 class StopRule:
@@ -41,13 +45,16 @@ class StopRule:
     def __call__(self, laps_done: int) -> bool:
         elapsed = self.clock.monotonic_s() - self.started_s
         heading = sigma = None
+        quality, reasons = "none", ()
         if self.target_sigma_deg is not None:
             try:
                 r = estimate_heading(self.method, self.collector.dwells, self.latitude_deg, self.accel_model, self.pipeline, sensors=self.sensors,
                                      bias_epochs_s=self.bias_epochs_s)
-                heading, sigma = r.heading_deg, r.sigma_deg
-            except MethodInputError:
-                pass
+                quality, reasons = r.quality, r.quality_reasons
+                if r.usable:
+                    heading, sigma = r.heading_deg, r.sigma_deg
+            except MethodInputError as exc:
+                reasons = (str(exc),)
         if self.target_sigma_deg is not None and sigma is not None and sigma <= self.target_sigma_deg:
             reason = f"target sigma {self.target_sigma_deg:g} deg reached ({sigma:.2f} deg)"
         elif self.time_limit_s is not None and elapsed >= self.time_limit_s:
@@ -56,7 +63,7 @@ class StopRule:
             reason = f"lap limit {self.max_laps} reached"
         else:
             reason = ""
-        self.last = StopDecision(laps_done, bool(reason), reason, heading, sigma, elapsed)
+        self.last = StopDecision(laps_done, bool(reason), reason, heading, sigma, elapsed, quality, reasons)
         if self.on_decision is not None:
             self.on_decision(self.last)
         return bool(reason)

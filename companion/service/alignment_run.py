@@ -165,8 +165,14 @@ class AlignmentRun:
                                       bias_epochs_s=recorded.restarts_after_s)
         except MethodInputError as exc:
             return self.failed(f"no estimate: {exc}", cmd.MAV_RESULT_FAILED)
-        if result.sigma_deg is None or not math.isfinite(result.heading_deg):
-            return self.failed("the method gave no heading with a sigma", cmd.MAV_RESULT_FAILED)
+        s.quality = result.quality
+        if not result.usable:
+            why = "; ".join(result.quality_reasons) or "the method gave no heading with a sigma"
+            return self.failed(f"heading rejected: {why}", cmd.MAV_RESULT_FAILED, result)
+        if result.quality == "degraded" and not s.settings.inject_degraded:
+            s.statustext(MAV_SEVERITY_WARNING, f"NF: degraded {result.heading_deg:.1f} +- {result.sigma_deg:.1f}, not injected")
+            return self.failed(f"heading degraded, not injected (service.inject_degraded is false): {'; '.join(result.quality_reasons)}",
+                               cmd.MAV_RESULT_FAILED, result)
         vehicle_heading = wrap_360(result.heading_deg - p.mount_yaw_deg)
         level_laps = {d.lap for d in dwells if self.schedule.tilt_steps_for_lap(d.lap) == (0, 0)}
         su = s.settings.stage_uncertainty
@@ -177,21 +183,25 @@ class AlignmentRun:
         s.set_state("injecting" if p.inject else "idle")
         s.progress = 100
         s.commands.ack(cmd.MAV_RESULT_ACCEPTED, 100, int(round(vehicle_heading * 100)))
-        s.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {vehicle_heading:.2f} +- {sigma:.2f} deg")
+        s.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {vehicle_heading:.2f} +- {sigma:.2f} deg ({result.quality})")
+        if result.quality == "degraded":
+            s.statustext(MAV_SEVERITY_WARNING, f"NF: degraded: {result.quality_reasons[0]}")
         reason = self.stop.last.reason if self.stop.last else ""
         s.event(f"stopped: {reason}")
         t = recorded.meta.truth_heading_deg
         truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
         return AlignmentOutcome(True, vehicle_heading, sigma, result, reason, self.out, truth_heading_deg=truth, sigma_parts_deg=parts)
 
-    def failed(self, reason: str, result: int) -> AlignmentOutcome:
+    def failed(self, reason: str, result: int, estimate=None) -> AlignmentOutcome:
+        """The run ends without a heading for the autopilot; `estimate`, when there was one, is kept for the
+        report (its verdict says why it was not used)."""
         s = self.s
         s.set_state("failed" if s.stage.known else "stage_unknown")
         s.commands.ack(result, s.progress)
-        s.statustext(MAV_SEVERITY_ERROR, f"NF: {reason}"[:50])
+        s.statustext(MAV_SEVERITY_ERROR, f"NF: {reason}")
         s.link.stop_tlog()
         s.event(f"alignment failed: {reason}")
-        return AlignmentOutcome(False, None, None, None, reason, self.out)
+        return AlignmentOutcome(False, None, None, estimate, reason, self.out)
 
     # ---- journal and progress ------------------------------------------------------------------
     def _first_journal_entry(self) -> JournalEntry:
@@ -224,9 +234,12 @@ class AlignmentRun:
 
     def _decided(self, d) -> None:
         self.s.laps_done = d.laps_done
+        self.s.quality = d.quality
         self.update_progress()
         if d.sigma_deg is not None:
-            self.s.statustext(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg")
+            self.s.statustext(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg ({d.quality})")
+        elif d.quality == "rejected" and d.quality_reasons:
+            self.s.statustext(MAV_SEVERITY_WARNING, f"NF: lap {d.laps_done} rejected: {d.quality_reasons[0]}")
 
     def update_progress(self) -> None:
         """The run's progress from the stop rule's expected time (procedure/stop_rule.py RunProgress)."""

@@ -89,6 +89,12 @@ class MavlinkLink:
         self.stop_tlog()
         self._tlog = open(path, "ab")
 
+    def flush_tlog(self) -> None:
+        """Hand the buffered tlog to the OS (the status reporter does so once a second of service time), so a
+        reader, or a crash, loses at most that second."""
+        if self._tlog is not None:
+            self._tlog.flush()
+
     def stop_tlog(self) -> None:
         if self._tlog is not None:
             self._tlog.flush()

@@ -48,6 +48,7 @@ from companion.service.states import check_transition
 from companion.service.status_reporter import StatusReporter
 from companion.service.vehicle_state import VehicleState
 
+STATUSTEXT_MAX_CHUNKS = 4
 log = logging.getLogger(__name__)
 
 __all__ = ["AlignmentOutcome", "NorthFinderService"]
@@ -68,6 +69,8 @@ class NorthFinderService:
         self.state = "idle"
         self.progress = 0
         self.laps_done = 0
+        self.quality = "none"
+        self._statustext_id = 0
         self.tilt_deg: tuple[float, float] | None = None
         self.temp_c: float | None = None
         self.pending_start: cmd.StartRequest | None = None
@@ -105,10 +108,21 @@ class NorthFinderService:
             self.on_event(text)
 
     def statustext(self, severity: int, text: str) -> None:
+        """One STATUSTEXT; a text longer than its 50 bytes goes as up to STATUSTEXT_MAX_CHUNKS chunks with one
+        nonzero id and chunk_seq 0, 1, ... (MAVLink 2's long-statustext convention, common.xml), so a
+        ground station that reassembles shows the whole reason and one that does not shows its start. The
+        run's tlog is flushed with it: what a STATUSTEXT announces is on disk when it is read."""
         self.event(text)
         if self.vehicle.sysid is None:
             return
-        self.link.send(self.mav.statustext_encode(severity, text.encode("utf-8")[:50]))
+        data = text.encode("utf-8")[: 50 * STATUSTEXT_MAX_CHUNKS]
+        if len(data) <= 50:
+            self.link.send(self.mav.statustext_encode(severity, data))
+        else:
+            self._statustext_id = self._statustext_id % 0xFFFF + 1
+            for seq in range(0, (len(data) + 49) // 50):
+                self.link.send(self.mav.statustext_encode(severity, data[50 * seq: 50 * seq + 50], self._statustext_id, seq))
+        self.link.flush_tlog()
 
     def set_state(self, state: str, why: str = "") -> None:
         """Every state change is one structured log line (journalctl -u north-finder | grep state_change)
@@ -235,7 +249,7 @@ class NorthFinderService:
         return self.vehicle.still_for_s(now) >= self.params.stationary_s and not self.latitude_refusal()
 
     def run_alignment(self, request: cmd.StartRequest, resume=None) -> AlignmentOutcome:
-        self.running, self.gate.cancel_requested, self.progress, self.laps_done = True, False, 0, 0
+        self.running, self.gate.cancel_requested, self.progress, self.laps_done, self.quality = True, False, 0, 0, "none"
         if resume is None:
             self.pending_start = None
         self.injector.hold(self.clock.monotonic_s())

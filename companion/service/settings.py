@@ -41,6 +41,7 @@ class ServiceSettings:
     params_file: Path | None
     inject: bool
     exit_after_alignment: bool
+    inject_degraded: bool = False
     resume_max_gap_s: float = 1800.0
     resume_tilt_tolerance_deg: float = 0.2
     resume_yaw_tolerance_deg: float = 2.0
@@ -98,6 +99,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
         params_file=Path(params_file) if params_file else None,
         inject=f.boolean("inject", True),
         exit_after_alignment=f.boolean("exit_after_alignment", link == "sim"),
+        inject_degraded=f.boolean("inject_degraded", False),
         resume_max_gap_s=rs.number("max_gap_s", 1800.0, min_value=0.0),
         resume_tilt_tolerance_deg=rs.number("tilt_tolerance_deg", 0.2, positive=True),
         resume_yaw_tolerance_deg=rs.number("yaw_tolerance_deg", 2.0, positive=True),

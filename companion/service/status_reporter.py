@@ -1,6 +1,7 @@
 """What the service says at 1 Hz: HEARTBEAT (MAV_TYPE_ONBOARD_CONTROLLER / MAV_AUTOPILOT_INVALID,
 active while a run is in progress), NORTH_FINDER_STATUS (dialect-aware clients), the same figures as
-NAMED_VALUE_FLOAT NF_STATE, NF_PROG, NF_HDG, NF_SIG, NF_EKF_ERR (which cross every router), and the
+NAMED_VALUE_FLOAT NF_STATE, NF_PROG, NF_QUAL (the model check's verdict, NORTH_FINDER_QUALITY), NF_HDG,
+NF_SIG, NF_EKF_ERR (which cross every router), and the
 running start command's COMMAND_ACK IN_PROGRESS with its progress. Nothing before the autopilot is heard.
 NF_HDG and NF_SIG are NaN while no vehicle heading exists (and so while the yaw stage is unknown)."""
 
@@ -19,6 +20,10 @@ class StatusReporter:
         """The NORTH_FINDER_STATE value of the generated dialect for the service's state."""
         return getattr(dialect.load(), f"NORTH_FINDER_STATE_{self.s.state.upper()}")
 
+    def quality_code(self) -> int:
+        """The NORTH_FINDER_QUALITY value of the generated dialect for the latest estimate's verdict."""
+        return getattr(dialect.load(), f"NORTH_FINDER_QUALITY_{self.s.quality.upper()}")
+
     def periodic(self, now: float) -> None:
         s = self.s
         if s.vehicle.sysid is None:
@@ -30,6 +35,7 @@ class StatusReporter:
         if now >= self._next_status_s:
             self._next_status_s = now + 1.0
             self._send_status(now)
+            s.link.flush_tlog()
         if s.running and now >= self._next_progress_s:
             self._next_progress_s = now + 1.0
             s.update_progress()
@@ -45,9 +51,10 @@ class StatusReporter:
         roll, pitch = s.tilt_deg if s.tilt_deg is not None else (nan, nan)
         uptime_ms = int((now - s.started_s) * 1000) & 0xFFFFFFFF
         code = self.state_code()
+        quality = self.quality_code()
         s.link.send(s.mav.north_finder_status_encode(
-            uptime_ms, code, min(100, s.progress), s.laps_done, heading, sigma, roll, pitch, s.temp_c if s.temp_c is not None else nan))
+            uptime_ms, code, min(100, s.progress), s.laps_done, heading, sigma, roll, pitch, s.temp_c if s.temp_c is not None else nan, quality))
         ekf_err = s.injector.ekf_error_deg()
-        for name, value in (("NF_STATE", code), ("NF_PROG", min(100, s.progress)), ("NF_HDG", heading),
+        for name, value in (("NF_STATE", code), ("NF_PROG", min(100, s.progress)), ("NF_QUAL", quality), ("NF_HDG", heading),
                             ("NF_SIG", sigma), ("NF_EKF_ERR", nan if ekf_err is None else ekf_err)):
             s.link.send(s.mav.named_value_float_encode(uptime_ms, name.encode(), float(value)))

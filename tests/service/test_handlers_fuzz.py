@@ -42,6 +42,9 @@ class CapturingLink:
     def start_tlog(self, path):
         pass
 
+    def flush_tlog(self):
+        pass
+
     def stop_tlog(self):
         pass
 

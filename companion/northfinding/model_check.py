@@ -1,0 +1,251 @@
+"""The model check: whether an estimate's own data agree with the model it was computed under.
+
+Every heading is judged before anyone may use it, by four tests; the verdict is ok, degraded (sigma
+inflated by a stated factor, with the reason) or rejected (no heading, with the reason).
+
+1. Earth-rate amplitude (Eq. 1). The fitted horizontal Earth rate A_hat (our filter leaves A free, so
+   it is the norm of the (u, v) state; for the paper's method, whose Eq. 12 fusion and window change the
+   amplitude of its own values, a free-amplitude fit to the robust dwell means it used) against A = Omega cos L. A wrong latitude, a gyro scale-factor error, a vehicle that turned
+   and a bias jump all move A_hat. z = (A_hat - A) / sd, sd = sd(A_hat) combined with
+   AMPLITUDE_MODEL_SD_FRACTION of A (the fits leave out effects of that order, such as cos(tilt), so
+   noise-free data are not judged by their rounding). |z| > Z_LIMIT with a relative misfit
+   |A_hat / A - 1| above AMPLITUDE_REJECT_FRACTION rejects (the model is wrong, not slightly off: the
+   reason gives the latitude the data fit instead); a smaller significant misfit degrades: a disturbance
+   of the (u, v) vector that changes its length by dA turns it, in a random direction, by about dA / A
+   rad too, so sigma becomes sqrt(sigma^2 + (dA / A)^2) (in degrees).
+2. Innovations' chi-square. With the right noise and drift model, the filter's standardised innovations
+   are white with unit variance; their sum of squares over m scalar measurements is chi-square(m). A
+   p-value below CHI2_P_LIMIT degrades with sigma times sqrt(chi2 / m) (the noise is larger than the
+   model says); a factor above CHI2_REJECT_FACTOR rejects.
+3. Observability. The used headings' unit vectors must span the circle: the smaller eigenvalue of the
+   covariance of (cos psi, sin psi) over the used dwells, times 2 (1 for evenly spread headings, 0 for
+   one heading), below OBSERVABILITY_REJECT rejects: a bias is then indistinguishable from the signal.
+4. Sensor health (sensor_health.py). Dwells with non-finite, out-of-range, saturated or quantised
+   gyro samples are left out by the methods; this check rejects when every dwell's gyro output was
+   constant and equal across headings (stuck), and when no sigma can be given (None, zero, non-finite).
+"""
+
+import enum
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.stats import chi2 as chi2_dist
+
+from companion.northfinding.earth_rate import EARTH_RATE_DPS, horizontal_earth_rate_dps
+from companion.northfinding.heading_result import HeadingResult
+
+Z_LIMIT = 3.0
+AMPLITUDE_MODEL_SD_FRACTION = 0.005
+AMPLITUDE_REJECT_FRACTION = 0.25
+CHI2_P_LIMIT = 1e-3
+CHI2_REJECT_FACTOR = 3.0
+OBSERVABILITY_REJECT = 0.05
+
+
+class Quality(enum.Enum):
+    OK = "ok"
+    DEGRADED = "degraded"
+    REJECTED = "rejected"
+
+
+@dataclass(frozen=True)
+class EarthRateFit:
+    """The data's own horizontal Earth-rate amplitude (deg/s) and its 1-sigma."""
+
+    amplitude_dps: float
+    amplitude_sd_dps: float
+
+
+@dataclass(frozen=True)
+class InnovationTest:
+    """Sum of squared standardised innovations and the number of scalar measurements."""
+
+    chi2: float
+    count: int
+
+
+@dataclass(frozen=True)
+class ModelCheck:
+    """Verdict and the figures behind it (JSON via to_dict)."""
+
+    quality: Quality
+    reasons: tuple[str, ...]
+    sigma_factor: float
+    earth_rate_expected_dps: float
+    earth_rate_fitted_dps: float | None
+    earth_rate_z: float | None
+    latitude_fitted_deg: float | None
+    chi2: float | None
+    chi2_count: int | None
+    chi2_p: float | None
+    observability: float
+
+    def to_dict(self) -> dict:
+        return {
+            "quality": self.quality.value,
+            "quality_reasons": list(self.reasons),
+            "sigma_factor": _finite_or_none(self.sigma_factor),
+            "earth_rate_expected_dph": self.earth_rate_expected_dps * 3600.0,
+            "earth_rate_fitted_dph": None if self.earth_rate_fitted_dps is None else _finite_or_none(self.earth_rate_fitted_dps * 3600.0),
+            "earth_rate_z": _finite_or_none(self.earth_rate_z),
+            "latitude_fitted_deg": _finite_or_none(self.latitude_fitted_deg),
+            "innovation_chi2": _finite_or_none(self.chi2),
+            "innovation_count": self.chi2_count,
+            "innovation_p": _finite_or_none(self.chi2_p),
+            "observability": _finite_or_none(self.observability),
+        }
+
+
+def observability(yaw_deg) -> float:
+    """2 x the smaller eigenvalue of the covariance of (cos psi, sin psi): 1 for headings spread evenly
+    around the circle, 0 when they are all one heading (test 3)."""
+    psi = np.radians(np.asarray(yaw_deg, dtype=float))
+    if psi.size < 2:
+        return 0.0
+    c = np.cov(np.vstack([np.cos(psi), np.sin(psi)]), bias=True)
+    return float(max(0.0, 2.0 * np.linalg.eigvalsh(c)[0]))
+
+
+def earth_rate_fit_uv(rate_uv_dps, cov_dps2) -> EarthRateFit:
+    """A_hat = |(u, v)| and its sd along the fitted direction (our filter's state)."""
+    u, v = float(rate_uv_dps[0]), float(rate_uv_dps[1])
+    a = math.hypot(u, v)
+    if not (a > 0 and math.isfinite(a)):
+        return EarthRateFit(a, float("inf"))
+    e = np.array([u, v]) / a
+    return EarthRateFit(a, float(math.sqrt(max(float(e @ np.asarray(cov_dps2) @ e), 0.0))))
+
+
+def earth_rate_fit_dwells(lap, yaw_deg, gyro_xy_dps) -> EarthRateFit | None:
+    """Free-amplitude least-squares fit of the dwells' robust gyro x and y means (DwellSummary) to
+    x = u cos psi - v sin psi + b_x,lap and y = -u sin psi - v cos psi + b_y,lap (a level gyro, Eq. 1 with
+    A free; heading_kalman.py's measurement model without drift, tilt or temperature), each axis weighted
+    by its own residual variance; A_hat = |(u, v)| with its sd from the residual scatter, so drift within
+    a lap widens it. Method-independent: it judges the data the method used. None when too few dwells."""
+    lap = np.asarray(lap)
+    psi = np.radians(np.asarray(yaw_deg, dtype=float))
+    g = np.asarray(gyro_xy_dps, dtype=float).reshape(-1, 2)
+    ok = np.all(np.isfinite(g), axis=1)
+    lap, psi, g = lap[ok], psi[ok], g[ok]
+    laps = np.unique(lap)
+    n_par = 2 + 2 * laps.size
+    if 2 * psi.size < n_par + 4:
+        return None
+    one_hot = (lap[:, None] == laps[None, :]).astype(float)
+    zeros = np.zeros_like(one_hot)
+    x = np.vstack([np.column_stack([np.cos(psi), -np.sin(psi), one_hot, zeros]),
+                   np.column_stack([-np.sin(psi), -np.cos(psi), zeros, one_hot])])
+    y = np.concatenate([g[:, 0], g[:, 1]])
+    w = np.ones_like(y)
+    n = psi.size
+    for _ in range(2):
+        coef, *_ = np.linalg.lstsq(x * w[:, None], y * w, rcond=None)
+        r = y - x @ coef
+        dof = max(n - 1 - laps.size, 1)
+        var = np.array([float(r[:n] @ r[:n]) / dof, float(r[n:] @ r[n:]) / dof])
+        if not np.all(var > 0):
+            break
+        w = np.concatenate([np.full(n, var[0] ** -0.5), np.full(n, var[1] ** -0.5)])
+    xw = x * w[:, None]
+    try:
+        cov = np.linalg.inv(xw.T @ xw)[:2, :2] * (float(((y - x @ coef) * w) @ ((y - x @ coef) * w)) / max(2 * n - n_par, 1))
+    except np.linalg.LinAlgError:
+        return None
+    return earth_rate_fit_uv(coef[:2], cov)
+
+
+def stuck_reason(dwells) -> str:
+    """Why the gyro is stuck ("" when it is not): a gyro axis constant within every dwell and equal
+    across all of them (a noise-free simulation is constant within a dwell, but its value follows the
+    heading). dwells: DwellStats."""
+    dwells = list(dwells)
+    if not dwells:
+        return ""
+    for axis, name in ((0, "x"), (1, "y")):
+        if all(d.health.constant[axis] for d in dwells):
+            values = np.array([d.gyro_mean_dps[axis] for d in dwells])
+            if np.all(values == values[0]):
+                return f"gyro {name} is stuck: {values[0]!r} deg/s in every sample of all {len(dwells)} dwells"
+    return ""
+
+
+def check_estimate(
+    result: HeadingResult,
+    latitude_deg: float,
+    used_yaw_deg,
+    earth_rate: EarthRateFit | None,
+    innovations: InnovationTest | None,
+    stuck_reason: str = "",
+) -> ModelCheck:
+    """The verdict on one estimate (module docstring). used_yaw_deg: yaw of every dwell the method used."""
+    expected = horizontal_earth_rate_dps(latitude_deg)
+    rejected, degraded = [], []
+    factor = 1.0
+    sigma = result.sigma_deg
+    if stuck_reason:
+        rejected.append(stuck_reason)
+    if not math.isfinite(result.heading_deg):
+        rejected.append("the method gave no finite heading")
+    if sigma is None or not math.isfinite(sigma) or sigma <= 0.0:
+        rejected.append("the method gave no uncertainty" if sigma is None else f"the method's sigma {sigma!r} deg is not a positive number")
+    obs = observability(used_yaw_deg)
+    if obs < OBSERVABILITY_REJECT:
+        rejected.append(f"the used headings span too little of the circle (observability {obs:.3f} < {OBSERVABILITY_REJECT}): "
+                        "a gyro bias cannot be told from the Earth rate")
+    fitted = z = lat_fit = None
+    if earth_rate is not None and math.isfinite(earth_rate.amplitude_dps):
+        fitted = earth_rate.amplitude_dps
+        sd = math.hypot(earth_rate.amplitude_sd_dps, AMPLITUDE_MODEL_SD_FRACTION * expected)
+        z = (fitted - expected) / sd if sd > 0 and math.isfinite(sd) else (0.0 if fitted == expected else math.copysign(math.inf, fitted - expected))
+        ratio = min(fitted / EARTH_RATE_DPS, 1.0)
+        lat_fit = math.degrees(math.acos(ratio))
+        if abs(z) > Z_LIMIT:
+            rel = fitted / expected - 1.0
+            what = (f"fitted horizontal Earth rate {fitted * 3600:.2f} deg/h vs {expected * 3600:.2f} deg/h expected at latitude "
+                    f"{latitude_deg:g} deg ({100 * rel:+.0f} %, z = {z:+.1f}; the data fit latitude {lat_fit:.0f} deg)")
+            if abs(rel) > AMPLITUDE_REJECT_FRACTION:
+                rejected.append(what + ": check the latitude, the gyro scale factor and that the vehicle stayed still")
+            elif sigma is not None and sigma > 0:
+                widened = math.hypot(sigma, math.degrees(abs(rel)))
+                factor = max(factor, widened / sigma)
+                degraded.append(what + f": sigma widened by the turn such a disturbance causes ({widened / sigma:.2f}x)")
+    c2 = p = None
+    count = None
+    if innovations is not None and innovations.count > 0:
+        c2, count = innovations.chi2, innovations.count
+        p = float(chi2_dist.sf(c2, count)) if math.isfinite(c2) else 0.0
+        if p < CHI2_P_LIMIT:
+            f = math.sqrt(c2 / count) if math.isfinite(c2) else math.inf
+            if f > CHI2_REJECT_FACTOR:
+                rejected.append(f"the residuals are {f:.1f}x the noise model's size (innovation chi-square {c2:.0f} for {count}, p = {p:.1g})")
+            else:
+                factor *= f
+                degraded.append(f"the residuals exceed the noise model (innovation chi-square {c2:.0f} for {count}, p = {p:.1g}): "
+                                f"sigma x {f:.2f}")
+    if rejected:
+        quality, reasons = Quality.REJECTED, tuple(rejected + degraded)
+    elif degraded:
+        quality, reasons = Quality.DEGRADED, tuple(degraded)
+    else:
+        quality, reasons = Quality.OK, ()
+    return ModelCheck(quality, reasons, factor if quality is not Quality.REJECTED else math.nan, expected, fitted, z, lat_fit,
+                      c2, count, p, obs)
+
+
+def apply_check(result: HeadingResult, check: ModelCheck) -> HeadingResult:
+    """The result as it may be used: ok unchanged; degraded with sigma (and the per-lap sigmas) times the
+    stated factor; rejected with no heading (NaN inside, null in JSON, refused by every consumer)."""
+    if check.quality is Quality.OK:
+        return replace(result, check=check)
+    if check.quality is Quality.DEGRADED:
+        f = check.sigma_factor
+        return replace(result, sigma_deg=result.sigma_deg * f, sigma_after_lap_deg=tuple(s * f for s in result.sigma_after_lap_deg), check=check)
+    return replace(result, heading_deg=math.nan, sigma_deg=None, check=check)
+
+
+def _finite_or_none(v):
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
