@@ -1,6 +1,7 @@
 """A simulated ground station (sysid 255) for tests and the main job: it connects to the simulated
 autopilot's GCS port, sends HEARTBEAT at 1 Hz, the north-finder start and cancel commands (both
-COMMAND_LONG) and parameter requests, and keeps what comes back (COMMAND_ACK, STATUSTEXT,
+COMMAND_LONG) and parameter requests, and keeps what comes back (COMMAND_ACK, STATUSTEXT with long ones
+reassembled from their chunks,
 NAMED_VALUE_FLOAT, PARAM_VALUE; NORTH_FINDER_STATUS where a router lets it through)."""
 
 import os
@@ -22,7 +23,22 @@ class SimGroundStation:
         self.target_system, self.target_component = target_system, target_component
         self.acks, self.texts, self.status, self.params, self.heartbeats = [], [], [], {}, []
         self.named: dict[str, deque] = {}
+        self._chunks: dict[int, list[str]] = {}
         self._next_hb = None
+
+    def _statustext(self, now: float, m) -> None:
+        """Keep a STATUSTEXT; chunks of a long one (id != 0, chunk_seq 0, 1, ...) are joined when the last
+        arrives (one shorter than 50 bytes), as QGroundControl does."""
+        if not m.id:
+            self.texts.append((now, m.severity, m.text))
+            return
+        parts = self._chunks.setdefault(m.id, [])
+        if m.chunk_seq != len(parts):
+            self._chunks.pop(m.id)
+            return
+        parts.append(m.text)
+        if len(m.text.encode("utf-8")) < 50:
+            self.texts.append((now, m.severity, "".join(self._chunks.pop(m.id))))
 
     def poll(self, now: float) -> None:
         if self._next_hb is None or now >= self._next_hb:
@@ -36,7 +52,7 @@ class SimGroundStation:
             if t == "COMMAND_ACK":
                 self.acks.append((now, m))
             elif t == "STATUSTEXT":
-                self.texts.append((now, m.severity, m.text))
+                self._statustext(now, m)
             elif t == "NORTH_FINDER_STATUS":
                 self.status.append((now, m))
             elif t == "NAMED_VALUE_FLOAT":

@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass, field
 
+from companion.northfinding.earth_rate import MAX_ABS_LATITUDE_DEG
 from sim.home_switch import SimHomeSwitchSpec
 from sim.temperature import TemperatureProfile
 from sim.vehicle_motion import VehicleMotionSpec
@@ -68,7 +69,9 @@ class SimScenario:
 
 
 def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
-    """Build a SimScenario from the `simulation:` section of a service config (companion.yaml_fields.Fields)."""
+    """Build a SimScenario from the `simulation:` section of a service config (companion.yaml_fields.Fields).
+    latitude_deg: the site's (the config's `site.latitude_deg`); `true_latitude_deg` in the section puts the
+    simulated rig at another one, as when an operator types the wrong latitude (the model check's case)."""
     t = f.section("temperature", {})
     steps = t.raw("steps", [])
     if not isinstance(steps, list) or not all(isinstance(s, (list, tuple)) and len(s) == 2 for s in steps):
@@ -112,7 +115,7 @@ def scenario_from_fields(f, latitude_deg: float) -> SimScenario:
             sw.reject_unknown()
     hs.reject_unknown()
     scenario = SimScenario(
-        latitude_deg=latitude_deg,
+        latitude_deg=f.number("true_latitude_deg", latitude_deg, min_value=-MAX_ABS_LATITUDE_DEG, max_value=MAX_ABS_LATITUDE_DEG),
         true_heading_deg=f.number("true_heading_deg", min_value=0.0, max_value=360.0),
         profile=f.text("profile"),
         seed=f.integer("seed", min_value=0, max_value=MAX_SEED),

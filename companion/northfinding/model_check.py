@@ -166,7 +166,7 @@ def stuck_reason(dwells) -> str:
         if all(d.health.constant[axis] for d in dwells):
             values = np.array([d.gyro_mean_dps[axis] for d in dwells])
             if np.all(values == values[0]):
-                return f"gyro {name} is stuck: {values[0]!r} deg/s in every sample of all {len(dwells)} dwells"
+                return f"gyro {name} is stuck: {float(values[0]):g} deg/s in every sample of all {len(dwells)} dwells"
     return ""
 
 

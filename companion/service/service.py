@@ -109,19 +109,21 @@ class NorthFinderService:
 
     def statustext(self, severity: int, text: str) -> None:
         """One STATUSTEXT; a text longer than its 50 bytes goes as up to STATUSTEXT_MAX_CHUNKS chunks with one
-        nonzero id and chunk_seq 0, 1, ... (MAVLink 2's long-statustext convention, common.xml), so a
+        nonzero id and chunk_seq 0, 1, ..., the last shorter than 50 bytes (its NUL ends the text; an empty
+        chunk follows a text of whole chunks): MAVLink 2's long-statustext convention (common.xml), so a
         ground station that reassembles shows the whole reason and one that does not shows its start. The
         run's tlog is flushed with it: what a STATUSTEXT announces is on disk when it is read."""
         self.event(text)
         if self.vehicle.sysid is None:
             return
-        data = text.encode("utf-8")[: 50 * STATUSTEXT_MAX_CHUNKS]
+        data = text.encode("utf-8")[: 50 * STATUSTEXT_MAX_CHUNKS - 1].decode("utf-8", "ignore").encode("utf-8")
         if len(data) <= 50:
             self.link.send(self.mav.statustext_encode(severity, data))
         else:
             self._statustext_id = self._statustext_id % 0xFFFF + 1
-            for seq in range(0, (len(data) + 49) // 50):
-                self.link.send(self.mav.statustext_encode(severity, data[50 * seq: 50 * seq + 50], self._statustext_id, seq))
+            chunks = [data[i: i + 50] for i in range(0, len(data), 50)] + ([b""] if len(data) % 50 == 0 else [])
+            for seq, chunk in enumerate(chunks):
+                self.link.send(self.mav.statustext_encode(severity, chunk, self._statustext_id, seq))
         self.link.flush_tlog()
 
     def set_state(self, state: str, why: str = "") -> None:

@@ -34,7 +34,7 @@ class StatusReporter:
             s.link.send(s.mav.heartbeat_encode(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, status))
         if now >= self._next_status_s:
             self._next_status_s = now + 1.0
-            self._send_status(now)
+            self.send_status(now)
             s.link.flush_tlog()
         if s.running and now >= self._next_progress_s:
             self._next_progress_s = now + 1.0
@@ -42,7 +42,8 @@ class StatusReporter:
             if s.requester is not None:
                 s.commands.ack(cmd.MAV_RESULT_IN_PROGRESS, min(99, s.progress))
 
-    def _send_status(self, now: float) -> None:
+    def send_status(self, now: float) -> None:
+        """NORTH_FINDER_STATUS and the NAMED_VALUE_FLOAT figures now (also at the end of a run, so its tlog ends with them)."""
         s = self.s
         nan = float("nan")
         heading = sigma = nan

@@ -7,6 +7,7 @@ from svc_support import after, bundle, finished, serve_until
 
 from companion.recording.reader import read_recording
 from companion.service import commands as cmd
+from companion.service import dialect
 
 ACCEPTED, IN_PROGRESS, DENIED, TEMP_REJ, CANCELLED, FAILED = 0, 5, 2, 1, 6, 4
 
@@ -43,6 +44,7 @@ def test_ground_station_run_to_completion_with_progress_and_acceptance(svc):
     assert named["NF_STATE"][-1][1] == 4 and abs(named["NF_HDG"][-1][1] - out.heading_deg) < 0.5
     assert named["NF_PROG"][-1][1] == 100 and named["NF_SIG"][-1][1] >= out.sigma_deg
     assert abs(named["NF_EKF_ERR"][-1][1]) < 1.0
+    assert named["NF_QUAL"][-1][1] == dialect.load().NORTH_FINDER_QUALITY_OK and out.result.quality == "ok"
     assert svc.ground_station.status == [] and "NORTH_FINDER_STATUS" in svc.autopilot.log.dropped_unknown
     assert "NF: acquiring" in texts and "NF: injecting" in texts
 
