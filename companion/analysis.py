@@ -24,6 +24,7 @@ from companion.northfinding.paper_bootstrap import (
     t_test_region,
     trial_rms_deg,
 )
+from companion.methods import check_paper
 from companion.northfinding.paper_method import estimate_paper, position_matrix
 from companion.northfinding.position_pipeline import PaperPipelineParams
 from companion.json_output import json_text
@@ -59,7 +60,7 @@ def analyze(rec: RecordingSummary, accel_model: AccelTemperatureModel, settings:
     DwellStats made with accel_model and pipeline (recording/summaries.py summarise_recording)."""
     bar = Progress("analyze", 5) if show_progress else None
     dwells = rec.stats
-    result = estimate_paper(dwells, rec.meta.latitude_deg, accel_model, pipeline)
+    result = check_paper(estimate_paper(dwells, rec.meta.latitude_deg, accel_model, pipeline), dwells, rec.meta.latitude_deg)
     _tick(bar, 1)
     amplitude = horizontal_earth_rate_dps(rec.meta.latitude_deg)
     x = position_matrix(result)
@@ -80,8 +81,11 @@ def analyze(rec: RecordingSummary, accel_model: AccelTemperatureModel, settings:
         "format_version": SUMMARY_FORMAT_VERSION,
         "recording": str(rec.directory),
         "method": result.method,
-        "heading_deg": result.heading_deg,
-        "sigma_deg": result.sigma_deg,
+        "heading_deg": result.heading_deg if result.usable else None,
+        "sigma_deg": result.sigma_deg if result.usable else None,
+        "quality": result.quality,
+        "quality_reasons": list(result.quality_reasons),
+        "model_check": result.check.to_dict(),
         "reference_deg": truth,
         "reference_source": truth_source,
         "laps": x.shape[0],
@@ -106,7 +110,7 @@ def analyze(rec: RecordingSummary, accel_model: AccelTemperatureModel, settings:
         summary["paper_bootstrap_first_k_below_threshold"] = first_k_below(paper_rms, settings.threshold_deg)
         summary["distinct_laps"] = honest.to_dict()
         summary["distinct_laps_first_k_below_threshold"] = first_k_below(np.asarray(honest.rms_deg), settings.threshold_deg)
-        summary["error_deg"] = float((result.heading_deg - truth + 180.0) % 360.0 - 180.0)
+        summary["error_deg"] = float((result.heading_deg - truth + 180.0) % 360.0 - 180.0) if result.usable else None
     _tick(bar, 5)
     return summary
 
@@ -124,9 +128,14 @@ def write_report(summary: dict, out_dir, plots: bool = True) -> list[Path]:
 
 
 def summary_table(summary: dict) -> str:
-    lines = [f"heading {summary['heading_deg']:.2f} deg (paper method, {summary['laps']} laps)"]
+    if summary["heading_deg"] is not None:
+        lines = [f"heading {summary['heading_deg']:.2f} deg (paper method, {summary['laps']} laps), quality {summary['quality']}"]
+    else:
+        lines = [f"heading: none - the paper method's estimate over {summary['laps']} laps is {summary['quality']}"]
+    lines.extend(f"  because {r}" for r in summary["quality_reasons"])
     if summary.get("reference_deg") is not None:
-        lines.append(f"reference {summary['reference_deg']:.2f} deg ({summary['reference_source']}), error {summary['error_deg']:+.2f} deg")
+        err = "no heading to compare" if summary["error_deg"] is None else f"error {summary['error_deg']:+.2f} deg"
+        lines.append(f"reference {summary['reference_deg']:.2f} deg ({summary['reference_source']}), {err}")
         lines.append(f"{'laps':>5} {'hours':>6} {'paper bootstrap RMS':>20} {'distinct-lap RMS [95% CI]':>28} {'CRB 1 axis':>11}")
         honest = summary["distinct_laps"]
         for i, k in enumerate(honest["laps"]):

@@ -32,14 +32,21 @@ def plot_analysis(summary: dict, path_for: Callable[[str], Path]) -> list[Path]:
     files = []
     ref = summary.get("reference_deg")
     region = summary.get("t_test_region_deg")
-    centre = ref if ref is not None else summary["heading_deg"]
-    per_lap = _around(centre, [np.nan if v is None else v for v in summary["per_lap_heading_deg"]])
+    laps_deg = np.array([np.nan if v is None else v for v in summary["per_lap_heading_deg"]], dtype=float)
+    centre = next((c for c in (ref, summary["heading_deg"]) if c is not None), None)
+    if centre is None:
+        finite = np.radians(laps_deg[np.isfinite(laps_deg)])
+        centre = float(np.degrees(np.arctan2(np.sin(finite).sum(), np.cos(finite).sum())) % 360.0) if finite.size else 0.0
+    per_lap = _around(centre, laps_deg)
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(np.arange(per_lap.size), per_lap, "o", ms=4, label="per-lap estimate")
     if ref is not None:
         ax.axhline(ref, color="g", label=f"reference {ref:.2f} deg")
-    ax.axhline(_around(centre, summary["heading_deg"]), color="r", ls="--", label=f"combined {summary['heading_deg']:.2f} deg")
+    if summary["heading_deg"] is not None:
+        ax.axhline(_around(centre, summary["heading_deg"]), color="r", ls="--", label=f"combined {summary['heading_deg']:.2f} deg")
+    else:
+        ax.plot([], [], " ", label=f"combined: none ({summary.get('quality', 'rejected')})")
     _within_half_circle(ax.get_ylim, ax.set_ylim, centre)
     ax.set_xlabel("lap")
     ax.set_ylabel(f"heading (deg, within +-180 of {centre:.1f})")

@@ -51,6 +51,13 @@ def summarise_dwells(dwells, accel_model: AccelTemperatureModel, pipeline: Paper
     """DwellStats of each dwell, in order; with `pipeline`, the paper's per-position results too (dwells of
     equal length are filtered together, as position_means_batch does)."""
     dwells = list(dwells)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _summarised(dwells, accel_model, pipeline)
+
+
+def _summarised(dwells: list[Dwell], accel_model: AccelTemperatureModel, pipeline: PaperPipelineParams | None) -> list[DwellStats]:
+    """summarise_dwells without numpy's overflow warnings: a faulty sample (1e308, inf) overflows sums
+    here by design; the dwell's GyroHealth reports it and the methods leave the dwell out."""
     paper = position_means_batch(dwells, accel_model, pipeline) if pipeline is not None else [None] * len(dwells)
     return [
         DwellStats(

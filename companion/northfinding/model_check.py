@@ -3,16 +3,18 @@
 Every heading is judged before anyone may use it, by four tests; the verdict is ok, degraded (sigma
 inflated by a stated factor, with the reason) or rejected (no heading, with the reason).
 
-1. Earth-rate amplitude (Eq. 1). The fitted horizontal Earth rate A_hat (our filter leaves A free, so
-   it is the norm of the (u, v) state; for the paper's method, whose Eq. 12 fusion and window change the
-   amplitude of its own values, a free-amplitude fit to the robust dwell means it used) against A = Omega cos L. A wrong latitude, a gyro scale-factor error, a vehicle that turned
-   and a bias jump all move A_hat. z = (A_hat - A) / sd, sd = sd(A_hat) combined with
-   AMPLITUDE_MODEL_SD_FRACTION of A (the fits leave out effects of that order, such as cos(tilt), so
-   noise-free data are not judged by their rounding). |z| > Z_LIMIT with a relative misfit
-   |A_hat / A - 1| above AMPLITUDE_REJECT_FRACTION rejects (the model is wrong, not slightly off: the
-   reason gives the latitude the data fit instead); a smaller significant misfit degrades: a disturbance
-   of the (u, v) vector that changes its length by dA turns it, in a random direction, by about dA / A
-   rad too, so sigma becomes sqrt(sigma^2 + (dA / A)^2) (in degrees).
+1. Earth-rate amplitude (Eq. 1). The data's own horizontal Earth rate A_hat against A = Omega cos L.
+   Our filter leaves A free, so A_hat is the norm of its (u, v) state; the paper's method fixes A and
+   its Eq. 12 fusion and window change the amplitude of its values, so for it A_hat comes from a
+   free-amplitude fit to the robust means of the dwells it used. The norm is corrected for its upward
+   (Rice) bias at low signal-to-noise (earth_rate_fit_uv). A wrong latitude, a gyro scale-factor error,
+   a vehicle that turned and a bias jump all move A_hat. z = (A_hat - A) / sd with sd = sd(A_hat)
+   combined with AMPLITUDE_MODEL_SD_FRACTION of A (the fits leave out effects of that order, such as
+   cos(tilt), so noise-free data are not judged by their rounding).
+   |z| > Z_REJECT with a relative misfit |A_hat / A - 1| above AMPLITUDE_REJECT_FRACTION rejects (the
+   model is wrong, not slightly off; the reason gives the latitude the data fit instead). Any other
+   |z| > Z_LIMIT degrades: a disturbance of the (u, v) vector that changes its length by dA turns it,
+   in a random direction, by about dA / A rad too, so sigma becomes sqrt(sigma^2 + (dA / A)^2) (deg).
 2. Innovations' chi-square. With the right noise and drift model, the filter's standardised innovations
    are white with unit variance; their sum of squares over m scalar measurements is chi-square(m). A
    p-value below CHI2_P_LIMIT degrades with sigma times sqrt(chi2 / m) (the noise is larger than the
@@ -36,6 +38,7 @@ from companion.northfinding.earth_rate import EARTH_RATE_DPS, horizontal_earth_r
 from companion.northfinding.heading_result import HeadingResult
 
 Z_LIMIT = 3.0
+Z_REJECT = 5.0
 AMPLITUDE_MODEL_SD_FRACTION = 0.005
 AMPLITUDE_REJECT_FRACTION = 0.25
 CHI2_P_LIMIT = 1e-3
@@ -108,13 +111,18 @@ def observability(yaw_deg) -> float:
 
 
 def earth_rate_fit_uv(rate_uv_dps, cov_dps2) -> EarthRateFit:
-    """A_hat = |(u, v)| and its sd along the fitted direction (our filter's state)."""
+    """A_hat from the (u, v) state and its covariance: |(u, v)| with the noise across the fitted direction
+    taken out (sqrt(|(u, v)|^2 - var_perp), the first-order correction of the norm's upward bias, which
+    matters when sigma is large: a Rice-distributed norm), and its sd along the fitted direction."""
     u, v = float(rate_uv_dps[0]), float(rate_uv_dps[1])
     a = math.hypot(u, v)
     if not (a > 0 and math.isfinite(a)):
         return EarthRateFit(a, float("inf"))
     e = np.array([u, v]) / a
-    return EarthRateFit(a, float(math.sqrt(max(float(e @ np.asarray(cov_dps2) @ e), 0.0))))
+    perp = np.array([-e[1], e[0]])
+    c = np.asarray(cov_dps2)
+    a_rice = math.sqrt(max(a * a - max(float(perp @ c @ perp), 0.0), 0.0))
+    return EarthRateFit(a_rice, float(math.sqrt(max(float(e @ c @ e), 0.0))))
 
 
 def earth_rate_fit_dwells(lap, yaw_deg, gyro_xy_dps) -> EarthRateFit | None:
@@ -204,7 +212,7 @@ def check_estimate(
             rel = fitted / expected - 1.0
             what = (f"fitted horizontal Earth rate {fitted * 3600:.2f} deg/h vs {expected * 3600:.2f} deg/h expected at latitude "
                     f"{latitude_deg:g} deg ({100 * rel:+.0f} %, z = {z:+.1f}; the data fit latitude {lat_fit:.0f} deg)")
-            if abs(rel) > AMPLITUDE_REJECT_FRACTION:
+            if abs(rel) > AMPLITUDE_REJECT_FRACTION and abs(z) > Z_REJECT:
                 rejected.append(what + ": check the latitude, the gyro scale factor and that the vehicle stayed still")
             elif sigma is not None and sigma > 0:
                 widened = math.hypot(sigma, math.degrees(abs(rel)))

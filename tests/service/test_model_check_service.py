@@ -35,7 +35,7 @@ def _sent_status_quality(b):
 
 
 def test_a_rejected_heading_is_not_injected_and_the_whole_reason_reaches_the_ground_station(tmp_path):
-    b = _run(tmp_path, 60.0, 3)
+    b = _run(tmp_path, 60.0, 5)
     try:
         out = b.service.outcomes[-1]
         d = dialect.load()
