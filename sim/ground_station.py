@@ -10,6 +10,28 @@ from collections import deque
 from companion.service import dialect
 
 
+class StatustextChunks:
+    """Joins the chunks of long STATUSTEXTs (id != 0, chunk_seq 0, 1, ..., the last shorter than 50 bytes),
+    as QGroundControl does; a text of one message (id 0) passes through."""
+
+    def __init__(self):
+        self._parts: dict[tuple[int, int, int], list[str]] = {}
+
+    def add(self, m) -> str | None:
+        """The whole text once complete, else None (a chunk out of order drops what was gathered)."""
+        if not m.id:
+            return m.text
+        key = (m.get_srcSystem(), m.get_srcComponent(), m.id)
+        parts = self._parts.setdefault(key, [])
+        if m.chunk_seq != len(parts):
+            self._parts.pop(key)
+            return None
+        parts.append(m.text)
+        if len(m.text.encode("utf-8")) < 50:
+            return "".join(self._parts.pop(key))
+        return None
+
+
 class SimGroundStation:
     def __init__(self, url: str, target_system: int = 1, target_component: int = 191, sysid: int = 255, signing_key: bytes | None = None):
         from pymavlink import mavutil
@@ -23,22 +45,13 @@ class SimGroundStation:
         self.target_system, self.target_component = target_system, target_component
         self.acks, self.texts, self.status, self.params, self.heartbeats = [], [], [], {}, []
         self.named: dict[str, deque] = {}
-        self._chunks: dict[int, list[str]] = {}
+        self._chunks = StatustextChunks()
         self._next_hb = None
 
     def _statustext(self, now: float, m) -> None:
-        """Keep a STATUSTEXT; chunks of a long one (id != 0, chunk_seq 0, 1, ...) are joined when the last
-        arrives (one shorter than 50 bytes), as QGroundControl does."""
-        if not m.id:
-            self.texts.append((now, m.severity, m.text))
-            return
-        parts = self._chunks.setdefault(m.id, [])
-        if m.chunk_seq != len(parts):
-            self._chunks.pop(m.id)
-            return
-        parts.append(m.text)
-        if len(m.text.encode("utf-8")) < 50:
-            self.texts.append((now, m.severity, "".join(self._chunks.pop(m.id))))
+        text = self._chunks.add(m)
+        if text is not None:
+            self.texts.append((now, m.severity, text))
 
     def poll(self, now: float) -> None:
         if self._next_hb is None or now >= self._next_hb:

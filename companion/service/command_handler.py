@@ -41,7 +41,7 @@ class CommandHandler:
     def refuse(self, who: Requester, result: int, text: str, severity: int = MAV_SEVERITY_ERROR) -> None:
         """The COMMAND_ACK with its (refusing) result to `who`, and the reason as a STATUSTEXT."""
         self.ack(result, who=who)
-        self.s.statustext(severity, f"NF: {text}"[:50])
+        self.s.statustext(severity, f"NF: {text}")
 
     def for_us(self, msg) -> bool:
         return msg.target_system == self.s.vehicle.sysid and msg.target_component == self.s.settings.component_id

@@ -47,7 +47,7 @@ class ParamServer:
         try:
             new = with_param(self.params, name, float(msg.param_value))
         except ValueError as exc:
-            self.say(3, f"NF: {exc}"[:50])
+            self.say(3, f"NF: {exc}")
             self.link.send(self._value_msg(index))
             return
         if self._running() and name in FROZEN_DURING_A_RUN:

@@ -70,7 +70,7 @@ class StageHoming:
             s.turntable.release_all()
             self.failed = str(exc)
             s.stage_lost(f"homing failed: {exc}")
-            s.statustext(MAV_SEVERITY_ERROR, f"NF: {exc}"[:50])
+            s.statustext(MAV_SEVERITY_ERROR, f"NF: {exc}")
             raise
         self.failed = ""
         s.turntable.release_all()

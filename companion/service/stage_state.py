@@ -145,7 +145,7 @@ class StageKeeper:
 
     def lost(self, why: str) -> None:
         self._keep(StageState.unknown(why))
-        self.say(MAV_SEVERITY_ERROR, f"NF: yaw stage position unknown: {why}"[:50])
+        self.say(MAV_SEVERITY_ERROR, f"NF: yaw stage position unknown: {why}")
 
     def homed(self, how: str, homed_by: str, yaw_index: int = 0) -> None:
         self._keep(StageState.known(how, homed_by, yaw_index))

@@ -173,6 +173,8 @@ def test_bad_start_parameters_are_denied_with_a_reason(svc, params, why):
     serve_until(svc, lambda s: False, max_s=4.0)
     assert acks(svc, DENIED) and not svc.service.outcomes
     assert any(why in e for e in svc.events)
+    refusal = [t for _, _, t in svc.ground_station.texts if t.startswith("NF: start: ")]
+    assert len(refusal) == 1 and refusal[0] in svc.events and why in refusal[0]
 
 
 def test_unknown_command_is_unsupported(svc):

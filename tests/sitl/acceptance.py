@@ -120,6 +120,15 @@ def main(argv=None) -> int:
                              "homing_text": any(x[3].startswith("NF: homing") for x in gcs.seen.texts if x[0] >= t_home)}
         print("homing:", figures["homing"], flush=True)
 
+        # ---- a refused start: its reason, longer than one STATUSTEXT, arrives whole (chunks) ----------
+        t_bad = time.time()
+        gcs.send(gcs.mav.command_long_encode(*TARGET, start_cmd, 0, 5000, 0, 0, 0, 0, 0, 0))
+        wait_for(lambda: ack(gcs, start_cmd, 2, t_bad), 30, "DENIED for a start with 5000 laps")
+        wait_for(lambda: any(x[0] >= t_bad and x[2] == 191 and "param1" in x[3] for x in gcs.seen.texts), 10, "the refusal's STATUSTEXT")
+        refusal = next(x[3] for x in gcs.seen.texts if x[0] >= t_bad and x[2] == 191 and "param1" in x[3])
+        figures["long_statustext"] = {"text": refusal, "bytes": len(refusal.encode()), "chunks_at_gcs": gcs.seen.text_chunks}
+        print("long statustext:", figures["long_statustext"], flush=True)
+
         # ---- start, then cancel, through MAVProxy and ArduPilot -------------------------------
         t = start()
         wait_for(lambda: ack(gcs, start_cmd, 5, t), 30, "IN_PROGRESS for the start")

@@ -22,6 +22,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from sim.ground_station import StatustextChunks
+
 SERVICE_PORT, OBSERVER_PORT, MAVPROXY_PORT, GCS_UDP_PORT = 5760, 5762, 5763, 14552
 HOME = "35.26,139.73,0,0"
 
@@ -85,7 +87,8 @@ class Sitl:
 class Seen:
     attitude: list = field(default_factory=list)     # (wall s, yaw deg [0, 360), yawspeed deg/s)
     simstate: list = field(default_factory=list)     # (wall s, yaw deg)
-    texts: list = field(default_factory=list)        # (wall s, src system, src component, text)
+    texts: list = field(default_factory=list)        # (wall s, src system, src component, text), long ones joined
+    text_chunks: int = 0                             # STATUSTEXT chunks of long texts received
     named: dict = field(default_factory=dict)        # name -> [(wall s, value)]
     acks: list = field(default_factory=list)         # (wall s, command, result, progress, param2)
     raw_gyro_z: list = field(default_factory=list)   # (wall s, mrad/s)
@@ -105,6 +108,7 @@ class Listener:
         self.conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component, dialect=dialect.DIALECT)
         self.mav = self.conn.mav
         self.seen = Seen()
+        self._chunks = StatustextChunks()
         self.heartbeat = heartbeat
         self._lock = threading.Lock()
         self._stop = False
@@ -139,7 +143,11 @@ class Listener:
         elif t == "SIMSTATE":
             s.simstate.append((now, math.degrees(m.yaw) % 360.0))
         elif t == "STATUSTEXT":
-            s.texts.append((now, m.get_srcSystem(), m.get_srcComponent(), m.text))
+            text = self._chunks.add(m)
+            if text is not None:
+                s.texts.append((now, m.get_srcSystem(), m.get_srcComponent(), text))
+            if m.id:
+                s.text_chunks += 1
         elif t == "NAMED_VALUE_FLOAT":
             s.named.setdefault(m.name, []).append((now, float(m.value)))
         elif t == "COMMAND_ACK":

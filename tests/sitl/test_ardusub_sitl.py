@@ -31,10 +31,16 @@ def test_homing_with_the_switch_is_commanded_through_ardupilot_and_mavproxy(figu
     assert {6, 7, 0} <= set(h["nf_states_seen"])
 
 
+def test_a_reason_longer_than_one_statustext_arrives_whole_through_ardupilot_and_mavproxy(figures):
+    t = figures["long_statustext"]
+    assert t["text"] == "NF: start: laps (param1) 5000 must be a whole number in 1..1000 or 0"
+    assert t["bytes"] > 50 and t["chunks_at_gcs"] >= 2
+
+
 def test_start_cancel_and_status_cross_ardupilot_and_mavproxy(figures):
     assert figures["cancel"]["cancel_ack_result"] == 0 and figures["cancel"]["cancelled_ack_s"] < 2.0
     saw = figures["gcs_saw"]
-    assert {"NF_STATE", "NF_PROG", "NF_HDG", "NF_SIG", "NF_EKF_ERR"} <= set(saw["named_values"])
+    assert {"NF_STATE", "NF_PROG", "NF_QUAL", "NF_HDG", "NF_SIG", "NF_EKF_ERR"} <= set(saw["named_values"])
     assert "NF: acquiring" in saw["state_texts"] and "NF: injecting" in saw["state_texts"]
 
 
