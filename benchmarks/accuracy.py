@@ -26,7 +26,7 @@ from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.gls_bound import heading_bound_deg
 from companion.northfinding.lap_subsets import rms_interval
 from companion.procedure.schedule import ordered_schedule, paper_schedule
-from sim.monte_carlo import kalman_errors_by_laps, paper_errors_by_laps, simulate_dwells
+from sim.monte_carlo import kalman_run, paper_errors_by_laps, simulate_dwells
 from sim.noise_profile import load_noise_profile
 from sim.scenario import SimScenario
 from sim.temperature import TemperatureProfile
@@ -54,10 +54,10 @@ def _job(args):
     d_o, truth_o, lap_o = simulate_dwells(sc, laps_ordered, ordered_s)
     g_sens = load_noise_profile(profile).gyro.g_sensitivity_sd_dps_per_g
     a = paper_errors_by_laps(d_p, truth_p, LAT, laps_paper)
-    b = kalman_errors_by_laps(d_p, truth_p, LAT, laps_paper, g_sens)
-    c = kalman_errors_by_laps(d_o, truth_o, LAT, laps_ordered, g_sens)
+    b = kalman_run(d_p, truth_p, LAT, laps_paper, g_sens)
+    c = kalman_run(d_o, truth_o, LAT, laps_ordered, g_sens)
     timeline = lambda ds: [(d.lap, d.yaw_deg, d.t_s[0], d.t_s[-1] + d.sample_interval_s, float(np.mean(d.temp_c))) for d in ds]
-    return {"A": (a, None), "B": b, "C": c, "lap_s": (lap_p, lap_o), "timeline": (timeline(d_p), timeline(d_o))}
+    return {"A": (a, None, None), "B": b, "C": c, "lap_s": (lap_p, lap_o), "timeline": (timeline(d_p), timeline(d_o))}
 
 
 def bounds(profile: str, timeline, laps: int):
@@ -95,6 +95,7 @@ def evaluate(profile: str, runs: int, hours: float, processes: int, pool) -> dic
         e = np.stack([o[key][0] for o in out])
         s = None if key == "A" else np.stack([o[key][1] for o in out])
         res[key] = (e, s)
+        res[key + "_quality"] = [o[key][2] for o in out]
     res["bound_paper"] = bounds(profile, out[0]["timeline"][0], laps_p)
     res["bound_ordered"] = bounds(profile, out[0]["timeline"][1], laps_o)
     return res
@@ -147,8 +148,9 @@ def summarise(r: dict) -> list[str]:
         wb = r["bound_paper"][1][kp - 1] if 1 <= kp <= r["bound_paper"][1].size else np.nan
         lines.append(f"| {h:g} | " + " | ".join(cells) + f" | {fb_p:.2f} | {fb_o:.2f} | {wb:.2f} |")
     lines += ["", "| | time to 1 deg RMS (h) | time to 3 deg RMS (h) | efficiency at the end (bound var / MSE) [95 % CI] | efficiency at 1 h [95 % CI] "
-              "| sd(error/sigma), laps >= 3 [95 % CI over runs] | 95 % coverage, laps >= 3 | sd(error/sigma) at 1 h | sd(error/sigma) at the end |",
-              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+              "| sd(error/sigma), laps >= 3 [95 % CI over runs] | 95 % coverage, laps >= 3 | sd(error/sigma) at 1 h | sd(error/sigma) at the end "
+              "| final verdicts ok / degraded / rejected | sd(error/sigma) at the end, ok verdicts [95 % CI] |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, key, lap_s, bkey in configs:
         b = r[bkey][0]
         n = min(b.size, rms[key].size)
@@ -167,9 +169,13 @@ def summarise(r: dict) -> list[str]:
             sd, lo, hi, cov = calibration(zall[:, 2:])
             sd1 = calibration(zall[:, k1 - 1:k1])[0]
             sde = calibration(zall[:, n - 1:n])[0]
-            cal = f"{sd:.2f} [{lo:.2f}, {hi:.2f}] | {cov:.2f} | {sd1:.2f} | {sde:.2f}"
+            q = r[key + "_quality"]
+            ok = np.array([x == "ok" for x in q])
+            sdo, loo, hio, _ = calibration(zall[ok, n - 1:n]) if ok.any() else (float("nan"),) * 4
+            cal = (f"{sd:.2f} [{lo:.2f}, {hi:.2f}] | {cov:.2f} | {sd1:.2f} | {sde:.2f} | {q.count('ok')} / {q.count('degraded')} / "
+                   f"{q.count('rejected')} | {sdo:.2f} [{loo:.2f}, {hio:.2f}]")
         else:
-            cal = "-- | -- | -- | --"
+            cal = "-- | -- | -- | -- | -- | --"
         fmt = lambda t: "not reached" if t is None else f"{t:.2f}"
         lines.append(f"| {name} | {fmt(t1)} | {fmt(t3)} | {eff_end} | {eff_1h} | {cal} |")
     return lines + [""]

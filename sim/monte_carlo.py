@@ -64,16 +64,25 @@ def paper_errors_by_laps(dwells: list[Dwell], truth_deg: float, latitude_deg: fl
 def kalman_errors_by_laps(dwells: list[Dwell], truth_deg: float, latitude_deg: float, laps: int,
                           g_sensitivity_dps_per_g: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(error, sigma) in deg of our method's estimate after laps 1..laps (one filter pass gives them all)."""
+    return kalman_run(dwells, truth_deg, latitude_deg, laps, g_sensitivity_dps_per_g)[:2]
+
+
+def kalman_run(dwells: list[Dwell], truth_deg: float, latitude_deg: float, laps: int,
+               g_sensitivity_dps_per_g: float | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+    """kalman_errors_by_laps and the model check's verdict on the final estimate ("error" when the method
+    refused the data). The per-lap figures are the filter's, before the final verdict's inflation."""
     try:
         r = estimate_kalman(dwells, latitude_deg, load_accel_calibration(), g_sensitivity_dps_per_g)
     except MethodInputError:
-        return np.full(laps, np.nan), np.full(laps, np.nan)
+        return np.full(laps, np.nan), np.full(laps, np.nan), "error"
+    if r.quality == "degraded":
+        r = replace(r, sigma_after_lap_deg=tuple(s / r.check.sigma_factor for s in r.sigma_after_lap_deg))
     err = np.full(laps, np.nan)
     sig = np.full(laps, np.nan)
     n = min(laps, len(r.heading_after_lap_deg))
     err[:n] = wrap_180(np.asarray(r.heading_after_lap_deg[:n]) - truth_deg)
     sig[:n] = r.sigma_after_lap_deg[:n]
-    return err, sig
+    return err, sig, r.quality
 
 
 def _one_run(args):
