@@ -13,7 +13,6 @@ from companion.calibration_file import load_accel_calibration
 from companion.json_output import json_text
 from companion.methods import estimate_heading
 from companion.northfinding.circular import wrap_180
-from companion.northfinding.dwell import Dwell
 from companion.northfinding.earth_rate import horizontal_earth_rate_dps
 from companion.northfinding.heading_result import HeadingResult
 from companion.northfinding.kalman_method import estimate_kalman

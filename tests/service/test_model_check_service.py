@@ -25,7 +25,7 @@ def _texts(b):
 
 
 def _sent_status_quality(b):
-    d = dialect.load()
+    dialect.load()
     b.service.link.flush_tlog()
     log = mavutil.mavlink_connection(str(b.service.outcomes[-1].recording / "telemetry.tlog"), dialect=dialect.DIALECT)
     q = []
