@@ -239,6 +239,9 @@ class NorthFinderService:
 
     # ---- runs ----------------------------------------------------------------------------------
     def auto_start_due(self) -> bool:
+        """Whether an automatic alignment starts now. Not after a run whose estimate the model check refused
+        (rejected, or degraded and not injected): its cause (a wrong latitude, a faulty gyro) would refuse
+        the next one too, so the turntable waits for a start from the ground station."""
         if not self.params.auto_align or self.running or self.pending_start is not None or self.single_alignment:
             return False
         if not self.stage.known and (not self.homing.has_switch or self.homing.failed):
@@ -247,6 +250,8 @@ class NorthFinderService:
         if self.carried is not None and now - self.carried.aligned_at_s < self.params.fresh_heading_s:
             return False
         if self.outcomes and not self.outcomes[-1].ok and now - self._last_end_s < self.params.stationary_s:
+            return False
+        if self.outcomes and self.outcomes[-1].result is not None and not self.outcomes[-1].ok:
             return False
         return self.vehicle.still_for_s(now) >= self.params.stationary_s and not self.latitude_refusal()
 

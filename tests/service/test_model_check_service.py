@@ -75,3 +75,17 @@ def test_a_degraded_heading_is_injected_with_its_inflated_sigma_where_the_config
         assert len(b.autopilot.log.vpe) > 0
     finally:
         b.close()
+
+
+def test_an_automatic_alignment_is_not_retried_after_a_rejected_heading(tmp_path):
+    b = bundle(tmp_path, simulation={"true_latitude_deg": 60.0}, procedure={"laps": 5},
+               service={"auto_align": {"enabled": True, "stationary_s": 5.0}})
+    try:
+        serve_until(b, lambda s: bool(s.outcomes))
+        first_end_s = b.service.clock.monotonic_s()
+        serve_until(b, lambda s: False, max_s=120.0)
+        assert [o.result.quality for o in b.service.outcomes] == ["rejected"]
+        assert b.service.state == "failed" and b.service.clock.monotonic_s() - first_end_s >= 119.0
+        assert not any(t.startswith("NF: alignment started") for tt, _, t in b.ground_station.texts if tt > first_end_s)
+    finally:
+        b.close()
