@@ -30,6 +30,7 @@ sigma is the filter's posterior covariance of (u, v) propagated through atan2.
 """
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -78,17 +79,20 @@ def drift_grid() -> list[AxisDrift]:
 
 @dataclass(frozen=True)
 class _Measurements:
-    t: np.ndarray
+    """The dwells in time order, as the filter sees them. Axis index 0 = gyro x, 1 = gyro y (S-frame)."""
+
+    t_mid_s: np.ndarray
     lap: np.ndarray
-    dur: np.ndarray
-    basis_x: np.ndarray
-    basis_y: np.ndarray
-    dtemp: np.ndarray
-    grav: np.ndarray
-    zx: np.ndarray
-    zy: np.ndarray
-    rx: np.ndarray
-    ry: np.ndarray
+    duration_s: np.ndarray
+    rate_basis: np.ndarray
+    """(2, n, 2): for each axis and dwell, the coefficients of (u, v) in its Earth-rate signal."""
+    temp_change_c: np.ndarray
+    gravity_change_g: np.ndarray
+    """(n, 2): the horizontal gravity components' change since the first dwell (g-sensitivity's regressors)."""
+    rate_dps: np.ndarray
+    """(n, 2): robust dwell means of gyro x and y with the vertical Earth rate's tilt leak removed."""
+    noise_var_dps2: np.ndarray
+    """(n, 2): white-noise variance of each dwell mean, N^2 / T_dwell."""
 
 
 def _measurements(summaries, latitude_deg, white_noise_dps_rthz) -> _Measurements:
@@ -97,121 +101,160 @@ def _measurements(summaries, latitude_deg, white_noise_dps_rthz) -> _Measurement
     psi = np.radians([d.yaw_deg for d in s])
     th = np.array([d.pitch_rad for d in s])
     ph = np.array([d.roll_rad for d in s])
-    dtemp = np.array([d.temp_c for d in s])
-    dur = np.maximum(np.array([d.duration_s for d in s]), 1e-9)
+    temp_c = np.array([d.temp_c for d in s])
+    duration_s = np.maximum(np.array([d.duration_s for d in s]), 1e-9)
+    basis_x = np.column_stack([np.cos(th) * np.cos(psi), -np.cos(th) * np.sin(psi)])
+    basis_y = np.column_stack([
+        -np.cos(ph) * np.sin(psi) + np.sin(th) * np.sin(ph) * np.cos(psi),
+        -np.cos(ph) * np.cos(psi) - np.sin(th) * np.sin(ph) * np.sin(psi),
+    ])
     return _Measurements(
-        t=np.array([d.t_mid_s for d in s]),
+        t_mid_s=np.array([d.t_mid_s for d in s]),
         lap=np.array([d.lap for d in s]),
-        dur=dur,
-        basis_x=np.column_stack([np.cos(th) * np.cos(psi), -np.cos(th) * np.sin(psi)]),
-        basis_y=np.column_stack([
-            -np.cos(ph) * np.sin(psi) + np.sin(th) * np.sin(ph) * np.cos(psi),
-            -np.cos(ph) * np.cos(psi) - np.sin(th) * np.sin(ph) * np.sin(psi),
-        ]),
-        dtemp=dtemp - dtemp[0],
-        grav=np.column_stack([-np.sin(th) - (-np.sin(th[0])), np.sin(ph) * np.cos(th) - np.sin(ph[0]) * np.cos(th[0])]),
-        zx=np.array([d.gyro_mean_dps[0] for d in s]) + vertical * np.sin(th),
-        zy=np.array([d.gyro_mean_dps[1] for d in s]) - vertical * np.cos(th) * np.sin(ph),
-        rx=white_noise_dps_rthz[0] ** 2 / dur,
-        ry=white_noise_dps_rthz[1] ** 2 / dur,
+        duration_s=duration_s,
+        rate_basis=np.stack([basis_x, basis_y]),
+        temp_change_c=temp_c - temp_c[0],
+        gravity_change_g=np.column_stack([-np.sin(th) - (-np.sin(th[0])), np.sin(ph) * np.cos(th) - np.sin(ph[0]) * np.cos(th[0])]),
+        rate_dps=np.column_stack([np.array([d.gyro_mean_dps[0] for d in s]) + vertical * np.sin(th),
+                                  np.array([d.gyro_mean_dps[1] for d in s]) - vertical * np.cos(th) * np.sin(ph)]),
+        noise_var_dps2=np.column_stack([white_noise_dps_rthz[0] ** 2 / duration_s, white_noise_dps_rthz[1] ** 2 / duration_s]),
     )
+
+
+@dataclass(frozen=True)
+class _StateLayout:
+    """Where each state lives in the filter's vector: u, v, then per axis a constant bias, a temperature
+    coefficient, a random walk, the g-sensitivity to the two horizontal gravity components, and one
+    state per slow Gauss-Markov component of the floor."""
+
+    n_gm: int
+
+    UV = slice(0, 2)
+    _FIXED_PER_AXIS = 5
+
+    @property
+    def per_axis(self) -> int:
+        return self._FIXED_PER_AXIS + self.n_gm
+
+    @property
+    def size(self) -> int:
+        return 2 + 2 * self.per_axis
+
+    def bias(self, axis: int) -> int:
+        return 2 + axis * self.per_axis
+
+    def tempco(self, axis: int) -> int:
+        return self.bias(axis) + 1
+
+    def random_walk(self, axis: int) -> int:
+        return self.bias(axis) + 2
+
+    def g_sensitivity(self, axis: int) -> slice:
+        return slice(self.bias(axis) + 3, self.bias(axis) + 5)
+
+    def gauss_markov(self, axis: int) -> slice:
+        return slice(self.bias(axis) + 5, self.bias(axis) + 5 + self.n_gm)
+
+
+class LapSnapshot(NamedTuple):
+    """The filter after the last dwell of a lap, for each drift-model pair: (u, v), their covariance, the
+    log-likelihood so far."""
+
+    lap: int
+    uv_dps: np.ndarray
+    uv_cov_dps2: np.ndarray
+    loglik: np.ndarray
 
 
 def _run_filter(m: _Measurements, drift_x: list[AxisDrift], drift_y: list[AxisDrift], use=(True, True), g_sensitivity_sd: float = 0.0,
                 bias_epochs_s: tuple[float, ...] = ()):
-    """The filter for g model pairs at once. Returns loglik (g,), snapshots after each lap, weights, and
-    the sum over all scalar measurements of the squared standardised innovations (g,) with their count:
-    with the right model the innovations are white with variance s, so that sum is chi-square with as
-    many degrees of freedom as measurements (model_check.py tests it).
+    """The filter for g model pairs at once. Returns loglik (g,), a LapSnapshot after each lap, the Huber
+    weights (n, 2), and the sum over all scalar measurements of the squared standardised innovations (g,)
+    with their count: with the right model the innovations are white with variance s, so that sum is
+    chi-square with as many degrees of freedom as measurements (model_check.py tests it).
 
-    State: u, v, then per axis: constant bias, temperature coefficient, random walk, g-sensitivity to
-    the two horizontal gravity components, and one state per Gauss-Markov component of the floor slower
-    than the typical dwell; faster components only add to the variance of a dwell mean.
+    State: _StateLayout. Gauss-Markov components of the floor slower than the typical dwell are states;
+    faster ones only add to the variance of a dwell mean. The covariance update is Joseph's form with the
+    Huber-weighted measurement variance, symmetric by construction.
     """
     g = len(drift_x)
-    dwell = float(np.median(m.dur))
-    slow = _TAU_C_S >= dwell
+    dwell_s = float(np.median(m.duration_s))
+    slow = _TAU_C_S >= dwell_s
     tau_s = _TAU_C_S[slow]
-    n_gm = int(slow.sum())
-    per_axis = 5 + n_gm
-    n_state = 2 + 2 * per_axis
+    layout = _StateLayout(int(slow.sum()))
     sig = np.zeros((2, g, _TAU_C_S.size))
-    rw = np.zeros((2, g))
+    rw_var = np.zeros((2, g))
     for axis, drifts in enumerate((drift_x, drift_y)):
         for i, d in enumerate(drifts):
             sig[axis, i] = floor_weights(d.floor_dps, d.rate_random_walk_dps_rts, _TAU_C_S)
-            rw[axis, i] = d.rate_random_walk_dps_rts**2
+            rw_var[axis, i] = d.rate_random_walk_dps_rts**2
     fast_tau = _TAU_C_S[~slow]
-    # interval-average variance of the fast components for each dwell: (2, g, n)
-    ratio = m.dur[None, :] / fast_tau[:, None]
+    ratio = m.duration_s[None, :] / fast_tau[:, None]
     avg_factor = 2.0 * (ratio - 1.0 + np.exp(-ratio)) / ratio**2
-    extra = np.einsum("agk,kn->agn", sig[:, :, ~slow] ** 2, avg_factor)
-    r = np.stack([m.rx[None, :] + extra[0], m.ry[None, :] + extra[1]])
+    fast_var = np.einsum("agk,kn->agn", sig[:, :, ~slow] ** 2, avg_factor)
+    meas_var = np.stack([m.noise_var_dps2[None, :, 0] + fast_var[0], m.noise_var_dps2[None, :, 1] + fast_var[1]])
     gm_sd = sig[:, :, slow]
 
-    def idx(axis, k):
-        return 2 + axis * per_axis + k
-
-    x = np.zeros((g, n_state))
-    p = np.zeros((g, n_state, n_state))
+    x = np.zeros((g, layout.size))
+    p = np.zeros((g, layout.size, layout.size))
     p[:, 0, 0] = p[:, 1, 1] = _PRIOR_UV_SD_DPS**2
     for axis in (0, 1):
-        p[:, idx(axis, 0), idx(axis, 0)] = _PRIOR_BIAS_SD_DPS**2
-        p[:, idx(axis, 1), idx(axis, 1)] = _PRIOR_TEMPCO_SD_DPS_PER_C**2
-        p[:, idx(axis, 3), idx(axis, 3)] = p[:, idx(axis, 4), idx(axis, 4)] = g_sensitivity_sd**2
-        for k in range(n_gm):
-            p[:, idx(axis, 5 + k), idx(axis, 5 + k)] = gm_sd[axis, :, k] ** 2
-    gm_cols = np.array([idx(a, 5 + k) for a in (0, 1) for k in range(n_gm)], dtype=int)
-    gm_sd_flat = np.concatenate([gm_sd[0], gm_sd[1]], axis=1) if n_gm else np.zeros((g, 0))
+        p[:, layout.bias(axis), layout.bias(axis)] = _PRIOR_BIAS_SD_DPS**2
+        p[:, layout.tempco(axis), layout.tempco(axis)] = _PRIOR_TEMPCO_SD_DPS_PER_C**2
+        for k in range(layout.g_sensitivity(axis).start, layout.g_sensitivity(axis).stop):
+            p[:, k, k] = g_sensitivity_sd**2
+        for k, col in enumerate(range(layout.gauss_markov(axis).start, layout.gauss_markov(axis).stop)):
+            p[:, col, col] = gm_sd[axis, :, k] ** 2
+    gm_cols = np.array([c for a in (0, 1) for c in range(layout.gauss_markov(a).start, layout.gauss_markov(a).stop)], dtype=int)
+    gm_sd_flat = np.concatenate([gm_sd[0], gm_sd[1]], axis=1) if layout.n_gm else np.zeros((g, 0))
     tau_flat = np.concatenate([tau_s, tau_s])
-    rw_cols = [idx(0, 2), idx(1, 2)]
     loglik = np.zeros(g)
     nis = np.zeros(g)
     n_scalar = 0
-    n = m.t.size
+    n = m.t_mid_s.size
     weights = np.ones((n, 2))
     snapshots = []
     for j in range(n):
         if j > 0:
-            dt = max(m.t[j] - m.t[j - 1], 0.0)
+            dt = max(m.t_mid_s[j] - m.t_mid_s[j - 1], 0.0)
             phi = np.exp(-dt / tau_flat)
-            f = np.ones(n_state)
+            f = np.ones(layout.size)
             f[gm_cols] = phi
             x = x * f
             p = p * np.outer(f, f)
             p[:, gm_cols, gm_cols] += gm_sd_flat**2 * (1.0 - phi**2)
-            p[:, rw_cols[0], rw_cols[0]] += rw[0] * dt
-            p[:, rw_cols[1], rw_cols[1]] += rw[1] * dt
-            if any(m.t[j - 1] < e <= m.t[j] for e in bias_epochs_s):
+            for axis in (0, 1):
+                p[:, layout.random_walk(axis), layout.random_walk(axis)] += rw_var[axis] * dt
+            if any(m.t_mid_s[j - 1] < e <= m.t_mid_s[j] for e in bias_epochs_s):
                 for axis in (0, 1):
-                    p[:, idx(axis, 0), idx(axis, 0)] += _PRIOR_BIAS_SD_DPS**2
+                    p[:, layout.bias(axis), layout.bias(axis)] += _PRIOR_BIAS_SD_DPS**2
         for axis in (0, 1):
             if not use[axis]:
                 continue
-            h = np.zeros(n_state)
-            h[:2] = (m.basis_x if axis == 0 else m.basis_y)[j]
-            h[idx(axis, 0)] = 1.0
-            h[idx(axis, 1)] = m.dtemp[j]
-            h[idx(axis, 2)] = 1.0
-            h[idx(axis, 3)] = m.grav[j, 0]
-            h[idx(axis, 4)] = m.grav[j, 1]
-            h[idx(axis, 5): idx(axis, 5) + n_gm] = 1.0
-            z = (m.zx if axis == 0 else m.zy)[j]
-            rr = r[axis, :, j]
-            ph_ = p @ h
-            sv = ph_ @ h + rr
-            nu = z - x @ h
-            std = np.abs(nu) / np.sqrt(sv)
+            h = np.zeros(layout.size)
+            h[layout.UV] = m.rate_basis[axis, j]
+            h[layout.bias(axis)] = 1.0
+            h[layout.tempco(axis)] = m.temp_change_c[j]
+            h[layout.random_walk(axis)] = 1.0
+            h[layout.g_sensitivity(axis)] = m.gravity_change_g[j]
+            h[layout.gauss_markov(axis)] = 1.0
+            r = meas_var[axis, :, j]
+            ph = p @ h
+            s_var = ph @ h + r
+            nu = m.rate_dps[j, axis] - x @ h
+            std = np.abs(nu) / np.sqrt(s_var)
             nis += std**2
             n_scalar += 1
             w = np.where(std > HUBER_C, HUBER_C / np.maximum(std, 1e-300), 1.0)
-            loglik += -0.5 * np.log(sv) - np.where(std > HUBER_C, HUBER_C * std - 0.5 * HUBER_C**2, 0.5 * std**2)
-            gain = ph_ / (ph_ @ h + rr / w)[:, None]
+            loglik += -0.5 * np.log(s_var) - np.where(std > HUBER_C, HUBER_C * std - 0.5 * HUBER_C**2, 0.5 * std**2)
+            s_eff = ph @ h + r / w
+            gain = ph / s_eff[:, None]
             x = x + gain * nu[:, None]
-            p = p - gain[:, :, None] * ph_[:, None, :]
+            p = (p - gain[:, :, None] * ph[:, None, :] - ph[:, :, None] * gain[:, None, :]
+                 + gain[:, :, None] * gain[:, None, :] * s_eff[:, None, None])
             weights[j, axis] = float(np.median(w))
         if j == n - 1 or m.lap[j + 1] != m.lap[j]:
-            snapshots.append((int(m.lap[j]), x[:, :2].copy(), p[:, :2, :2].copy(), loglik.copy()))
+            snapshots.append(LapSnapshot(int(m.lap[j]), x[:, layout.UV].copy(), p[:, layout.UV, layout.UV].copy(), loglik.copy()))
     return loglik, snapshots, weights, nis, n_scalar
 
 
@@ -242,14 +285,14 @@ def heading_kalman(
     loglik, snaps, weights, nis, n_scalar = _run_filter(m, pairs_x, pairs_y, g_sensitivity_sd=g_sensitivity_sd_dps_per_g,
                                                         bias_epochs_s=bias_epochs_s)
     laps, heads, sigmas = [], [], []
-    for lap, x, p, ll in snaps:
-        mean, cov = _model_average(x, p, ll)
+    for snap in snaps:
+        mean, cov = _model_average(snap.uv_dps, snap.uv_cov_dps2, snap.loglik)
         hd, sd = _heading(mean, cov)
-        laps.append(lap)
+        laps.append(snap.lap)
         heads.append(hd)
         sigmas.append(sd)
     best = int(np.argmax(loglik))
-    return KalmanHeading(tuple(laps), tuple(heads), tuple(sigmas), (pairs_x[best], pairs_y[best]), weights, np.column_stack([m.zx, m.zy]),
+    return KalmanHeading(tuple(laps), tuple(heads), tuple(sigmas), (pairs_x[best], pairs_y[best]), weights, m.rate_dps,
                          rate_uv_dps=(float(mean[0]), float(mean[1])), rate_uv_cov_dps2=cov[:2, :2].copy(),
                          innovation_chi2=float(nis[best]), innovation_count=n_scalar)
 
