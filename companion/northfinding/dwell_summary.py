@@ -15,6 +15,7 @@ from companion.northfinding.accel_correction import (
     AccelTemperatureModel,
     correct_acceleration_g,
 )
+from companion.northfinding.attitude import right_handed_tilt_rad
 from companion.northfinding.dwell import Dwell
 from companion.northfinding.robust_kalman import MAD_TO_SD as _MAD_TO_SD
 
@@ -49,8 +50,7 @@ def robust_mean(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
 def summarise_dwell(d: Dwell, accel_model: AccelTemperatureModel) -> DwellSummary:
     g_mean, g_sd = robust_mean(d.gyro_dps, axis=0)
     alpha = correct_acceleration_g(d.accel_mps2, d.temp_c, accel_model).mean(axis=0)
-    roll = float(np.arctan2(alpha[1], alpha[2]))
-    pitch = float(np.arctan2(-alpha[0], np.hypot(alpha[1], alpha[2])))
+    roll, pitch = (float(v) for v in right_handed_tilt_rad(alpha))
     dt = d.sample_interval_s if d.n_samples >= 2 else 0.0
     return DwellSummary(
         lap=d.lap, position=d.position, yaw_deg=d.yaw_deg,

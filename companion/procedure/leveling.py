@@ -14,7 +14,7 @@ from companion.northfinding.accel_correction import (
     AccelTemperatureModel,
     correct_acceleration_g,
 )
-from companion.northfinding.attitude import tilt_from_acceleration
+from companion.northfinding.attitude import right_handed_tilt_rad
 from companion.procedure.ports import Imu
 from companion.procedure.still_acquire import acquire_still
 from companion.procedure.turntable import Turntable
@@ -34,8 +34,8 @@ class LevelingResult:
 def tilt_deg(accel_mps2, temp_c, accel_model: AccelTemperatureModel) -> tuple[float, float, float]:
     """(right-handed roll, right-handed pitch, |g| in g) of the mean corrected acceleration."""
     alpha = correct_acceleration_g(accel_mps2, temp_c, accel_model).mean(axis=0)
-    phi_c, theta_c = tilt_from_acceleration(alpha[None, :])
-    return float(phi_c[0]), float(-theta_c[0]), float(np.linalg.norm(alpha))
+    roll_rad, pitch_rad = right_handed_tilt_rad(alpha)
+    return float(np.degrees(roll_rad)), float(np.degrees(pitch_rad)), float(np.linalg.norm(alpha))
 
 
 def level_turntable(
