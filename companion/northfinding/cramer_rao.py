@@ -13,6 +13,7 @@ instability, rate random walk and temperature only add to it.
 
 import numpy as np
 
+from companion.northfinding.dwell_summary import robust_keep
 from companion.northfinding.robust_kalman import MAD_TO_SD as _MAD_TO_SD
 
 ALLAN_TAU_S = 1.0
@@ -30,7 +31,10 @@ def white_noise_density(dwells, axis: int = 0, tau_s: float = ALLAN_TAU_S) -> fl
     Each dwell is cut into consecutive tau_s blocks; the Allan deviation at tau_s is the robust (MAD) s.d.
     of successive block-mean differences over sqrt(2), pooled over all dwells (the turntable is still
     within a dwell, so the Earth-rate signal cancels in the differences). N = sigma_A(tau) sqrt(tau).
-    `dwells`: Dwells, or DwellStats (dwell_stats.py) which carry their differences at ALLAN_TAU_S.
+    The block means are those of the samples the dwell means keep (dwell_summary.robust_keep: within
+    5 robust s.d. of the dwell's median), so N describes the noise of the estimator the dwell means are
+    and an outlier sample does not shift its block (block_mean_differences). Non-finite differences are
+    left out. `dwells`: Dwells, or DwellStats (dwell_stats.py) which carry their differences at ALLAN_TAU_S.
     """
     diffs = []
     for d in dwells:
@@ -38,6 +42,7 @@ def white_noise_density(dwells, axis: int = 0, tau_s: float = ALLAN_TAU_S) -> fl
             dv = d.noise_diffs_dps[:, axis]
         else:
             dv = block_mean_differences(d.gyro_dps[:, axis], d.sample_interval_s, tau_s)
+        dv = dv[np.isfinite(dv)]
         if dv.size:
             diffs.append(dv)
     if not diffs:
@@ -48,10 +53,23 @@ def white_noise_density(dwells, axis: int = 0, tau_s: float = ALLAN_TAU_S) -> fl
 
 
 def block_mean_differences(x: np.ndarray, sample_interval_s: float, tau_s: float) -> np.ndarray:
-    """Successive differences of the means of consecutive tau_s blocks of one dwell's samples (empty
-    when fewer than two blocks fit)."""
+    """Successive differences of the means of consecutive tau_s blocks of one dwell's samples of one axis
+    (empty when fewer than two blocks fit).
+
+    A block's mean is over the samples dwell_summary.robust_keep keeps for the whole dwell (the rule of
+    the dwell means: within 5 robust s.d. of the dwell's median); a block with no such sample gives no
+    difference (NaN, which white_noise_density leaves out; the length stays k - 1, so both axes stack).
+    With 1 % outlier samples at 100 Hz about 63 % of 1-s blocks hold one, so plain block means would
+    carry them into most differences, which no robust scale of the differences can undo.
+    """
     m = int(round(tau_s * (1.0 / sample_interval_s))) if np.isfinite(sample_interval_s) else 0
     k = x.shape[0] // m if m >= 1 else 0
     if k < 2:
         return np.empty(0)
-    return np.diff(x[: k * m].reshape(k, m).mean(axis=1))
+    keep, _ = robust_keep(x)
+    blocks = x[: k * m].reshape(k, m)
+    kept = keep[: k * m].reshape(k, m)
+    count = kept.sum(axis=1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        means = np.where(kept, blocks, 0.0).sum(axis=1) / np.where(count > 0, count, np.nan)
+    return np.diff(means)

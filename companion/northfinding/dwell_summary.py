@@ -36,14 +36,25 @@ class DwellSummary:
     n_samples: int
 
 
-def robust_mean(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """(mean of the samples within 5 MAD-s.d. of the median, robust s.d.) along `axis`."""
+def robust_keep(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(mask of the samples within 5 robust s.d. of the median, robust s.d.) along `axis`: the rule of the
+    dwell means (module docstring). The s.d. is the MAD's, or the plain s.d. where the MAD is 0 (a
+    quantised signal mostly on one level); where both are 0 every sample is kept."""
     med = np.median(x, axis=axis, keepdims=True)
     sd = _MAD_TO_SD * np.median(np.abs(x - med), axis=axis, keepdims=True)
-    sd = np.where(sd > 0, sd, np.std(x, axis=axis, keepdims=True))
-    keep = np.abs(x - med) <= _CLIP_SD * np.where(sd > 0, sd, np.inf)
+    if not np.all(sd > 0):
+        with np.errstate(over="ignore", invalid="ignore"):
+            sd = np.where(sd > 0, sd, np.std(x, axis=axis, keepdims=True))
+    with np.errstate(over="ignore", invalid="ignore"):
+        keep = np.abs(x - med) <= _CLIP_SD * np.where(sd > 0, sd, np.inf)
+    return keep, np.squeeze(sd, axis=axis)
+
+
+def robust_mean(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(mean of the samples robust_keep keeps, robust s.d.) along `axis`."""
+    keep, sd = robust_keep(x, axis=axis)
     mean = np.sum(np.where(keep, x, 0.0), axis=axis) / np.maximum(np.sum(keep, axis=axis), 1)
-    return mean, np.squeeze(sd, axis=axis)
+    return mean, sd
 
 
 def summarise_dwell(d: Dwell, accel_model: AccelTemperatureModel) -> DwellSummary:
