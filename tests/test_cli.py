@@ -7,14 +7,14 @@ from companion.cli import main
 
 def test_simulate_then_replay_json(tmp_path, capsys):
     out = tmp_path / "rec"
-    assert main(["simulate", "--profile", "tactical-mems", "--laps", "1", "--heading", "101.25", "--seed", "3",
+    assert main(["simulate", "--profile", "tactical-mems", "--laps", "2", "--heading", "101.25", "--seed", "3",
                  "--out", str(out), "--dwell", "5", "--sample-rate", "20"]) == 0
     assert "wrote" in capsys.readouterr().out
     assert main(["replay", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     for key in ("heading_deg", "laps", "per_lap_heading_deg", "method", "sigma_deg", "truth_heading_deg"):
         assert key in d
-    assert d["method"] == "kalman" and d["laps"] == 1
+    assert d["method"] == "kalman" and d["laps"] == 2
     assert main(["replay", str(out), "--json", "--method", "paper"]) == 0
     assert json.loads(capsys.readouterr().out)["method"] == "paper"
     assert main(["replay", str(out)]) == 0

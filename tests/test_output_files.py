@@ -15,7 +15,7 @@ from companion.output_files import PARTIAL_SUFFIX, check_writable_directory, sta
 from companion.exceptions import OutputError
 from companion.recording.writer import RecordingWriter
 
-SIM = ["simulate", "--profile", "tactical-mems", "--laps", "1", "--heading", "10", "--seed", "1", "--dwell", "4", "--sample-rate", "10"]
+SIM = ["simulate", "--profile", "tactical-mems", "--laps", "2", "--heading", "10", "--seed", "1", "--dwell", "4", "--sample-rate", "10"]
 
 
 def _leftovers(directory):

@@ -34,10 +34,11 @@ def circular_mean_deg(angles_deg, weights=None) -> float:
 
 
 def circular_std_deg(angles_deg) -> float:
-    """Circular standard deviation sqrt(-2 ln R) in degrees; NaN entries ignored."""
+    """Circular standard deviation sqrt(-2 ln R) in degrees, >= 0 (R is clipped to 1: equal angles gave -0.0,
+    or NaN when rounding made R exceed 1); NaN entries ignored."""
     a = np.radians(np.asarray(angles_deg, dtype=float).ravel())
     a = a[np.isfinite(a)]
     if a.size == 0:
         raise ValueError("circular std of no valid angle")
     r = np.hypot(np.mean(np.sin(a)), np.mean(np.cos(a)))
-    return float(np.degrees(np.sqrt(-2.0 * np.log(max(r, 1e-300)))))
+    return float(np.degrees(np.sqrt(max(0.0, -2.0 * np.log(min(max(r, 1e-300), 1.0))))))

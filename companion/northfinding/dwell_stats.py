@@ -4,11 +4,11 @@ A dwell's samples are summarised once, as they are read or recorded, and then dr
 with the number of dwells (about 3 kB each), never with the number of samples. The record holds the
 timing (first and last sample, median spacing, count), the plain gyro means (the carry's vertical rate),
 the mean temperature, our estimator's robust summary (dwell_summary.py: robust gyro means and scatter,
-tilt from Eq. 3), the successive 1-s block-mean differences of gyro x and y (block means of the samples the
-dwell means keep, dwell_summary.robust_keep) that the white-noise
-density pools (cramer_rao.py), and, when the paper's pipeline is asked for, its per-position result
-(Eq. 3-11, position_pipeline.py). The accelerometer model and the pipeline constants it was made with
-travel with it, so a summary is never used with another model.
+tilt from Eq. 3), the successive 1-s block-mean differences of gyro x and y (means of the samples the
+dwell means keep, dwell_summary.robust_keep) that the white-noise density pools (cramer_rao.py), and,
+when the paper's pipeline is asked for, its per-position result (Eq. 3-11, position_pipeline.py). The
+accelerometer model and the pipeline constants it was made with travel with it, so a summary is never
+used with another model.
 """
 
 from dataclasses import dataclass
