@@ -78,7 +78,12 @@ class AllanSums:
         m = np.array([mi for mi in m.tolist() if self.terms.get(mi, 0) > 0], dtype=np.int64)
         s = np.array([self.sum_sq[mi] for mi in m.tolist()])
         n = np.array([self.terms[mi] for mi in m.tolist()], dtype=float)
-        return AllanCurve(tau_s=m / rate_hz, adev=np.sqrt(s / (2.0 * m.astype(float) ** 2) / n), n_terms=n)
+        with np.errstate(over="ignore", invalid="ignore"):
+            adev = np.sqrt(s / (2.0 * m.astype(float) ** 2) / n)
+        if not np.all(np.isfinite(adev)):
+            raise ValueError(f"the Allan deviation is not finite at tau = {float(m[~np.isfinite(adev)][0] / rate_hz):g} s: "
+                             "samples not finite, or so large (beyond about 1e150) that their squares overflow")
+        return AllanCurve(tau_s=m / rate_hz, adev=adev, n_terms=n)
 
 
 def allan_factors(n_samples: int, rate_m: int) -> np.ndarray:
@@ -92,13 +97,14 @@ def allan_factors(n_samples: int, rate_m: int) -> np.ndarray:
 
 def segment_allan_sums(x: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(S_m, n_m) of one segment for each averaging factor m (module docstring)."""
-    phase = np.concatenate([[0.0], np.cumsum(np.asarray(x, dtype=float))])
-    s = np.empty(len(m))
-    n = np.empty(len(m), dtype=np.int64)
-    for i, mi in enumerate(np.asarray(m).tolist()):
-        v = phase[2 * mi:] - 2.0 * phase[mi:-mi] + phase[: phase.size - 2 * mi]
-        s[i] = float(np.sum(v * v))
-        n[i] = v.size
+    with np.errstate(over="ignore", invalid="ignore"):
+        phase = np.concatenate([[0.0], np.cumsum(np.asarray(x, dtype=float))])
+        s = np.empty(len(m))
+        n = np.empty(len(m), dtype=np.int64)
+        for i, mi in enumerate(np.asarray(m).tolist()):
+            v = phase[2 * mi:] - 2.0 * phase[mi:-mi] + phase[: phase.size - 2 * mi]
+            s[i] = float(np.sum(v * v))
+            n[i] = v.size
     return s, n
 
 

@@ -13,6 +13,7 @@ instability, rate random walk and temperature only add to it.
 
 import numpy as np
 
+from companion.exceptions import MethodInputError
 from companion.northfinding.dwell_summary import robust_keep
 from companion.northfinding.robust_kalman import MAD_TO_SD as _MAD_TO_SD
 
@@ -46,7 +47,7 @@ def white_noise_density(dwells, axis: int = 0, tau_s: float = ALLAN_TAU_S) -> fl
         if dv.size:
             diffs.append(dv)
     if not diffs:
-        raise ValueError(f"no dwell is long enough for {tau_s} s Allan blocks")
+        raise MethodInputError(f"no dwell is long enough for two {tau_s:g} s blocks: the white-noise density cannot be measured")
     dv = np.concatenate(diffs)
     sd = _MAD_TO_SD * np.median(np.abs(dv - np.median(dv)))
     return float(sd / np.sqrt(2.0) * np.sqrt(tau_s))

@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.exceptions import MethodInputError
+
 
 @dataclass(frozen=True, eq=False)
 class Dwell:
@@ -34,3 +36,12 @@ class Dwell:
     def sample_interval_s(self) -> float:
         """Median spacing of the timestamps (s); NaN for fewer than two samples."""
         return float(np.median(np.diff(self.t_s))) if self.t_s.shape[0] >= 2 else float("nan")
+
+
+def require_finite_samples(d: Dwell) -> None:
+    """Raise MethodInputError naming the dwell and the signals unless every sample is finite (the reader
+    refuses NaN and inf, so this guards the estimators' direct callers: one NaN makes every median NaN)."""
+    bad = [name for name, v in (("gyro", d.gyro_dps), ("accelerometer", d.accel_mps2), ("temperature", d.temp_c), ("time", d.t_s))
+           if not np.all(np.isfinite(v))]
+    if bad:
+        raise MethodInputError(f"lap {d.lap} position {d.position}: {' and '.join(bad)} samples are not finite (NaN or inf)")

@@ -15,7 +15,7 @@ from companion.northfinding.accel_correction import (
     AccelTemperatureModel,
     correct_acceleration_g,
 )
-from companion.northfinding.dwell import Dwell
+from companion.northfinding.dwell import Dwell, require_finite_samples
 from companion.northfinding.robust_kalman import MAD_TO_SD as _MAD_TO_SD
 
 _CLIP_SD = 5.0
@@ -38,15 +38,22 @@ class DwellSummary:
 
 def robust_keep(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """(mask of the samples within 5 robust s.d. of the median, robust s.d.) along `axis`: the rule of the
-    dwell means (module docstring). The s.d. is the MAD's, or the plain s.d. where the MAD is 0 (a
-    quantised signal mostly on one level); where both are 0 every sample is kept."""
-    med = np.median(x, axis=axis, keepdims=True)
-    sd = _MAD_TO_SD * np.median(np.abs(x - med), axis=axis, keepdims=True)
-    if not np.all(sd > 0):
-        with np.errstate(over="ignore", invalid="ignore"):
-            sd = np.where(sd > 0, sd, np.std(x, axis=axis, keepdims=True))
+    dwell means (module docstring). The s.d. is the MAD's; where the MAD is 0 (over half the samples on
+    one value: a signal quantised coarser than its noise, or a stuck one) it is the plain s.d. of the
+    samples up to the 90th percentile of |x - median|, so the neighbouring quantisation levels are kept
+    and up to 10 % of spikes on a stuck signal are not (their own s.d. would keep them); where that is 0
+    too, only the samples at the median are kept."""
     with np.errstate(over="ignore", invalid="ignore"):
-        keep = np.abs(x - med) <= _CLIP_SD * np.where(sd > 0, sd, np.inf)
+        med = np.median(x, axis=axis, keepdims=True)
+        dev = np.abs(x - med)
+        sd = _MAD_TO_SD * np.median(dev, axis=axis, keepdims=True)
+        if not np.all(sd > 0):
+            central = dev <= np.percentile(dev, 90.0, axis=axis, keepdims=True)
+            n = np.maximum(np.sum(central, axis=axis, keepdims=True), 1)
+            mean = np.sum(np.where(central, x, 0.0), axis=axis, keepdims=True) / n
+            spread = np.sqrt(np.sum(np.where(central, (x - mean) ** 2, 0.0), axis=axis, keepdims=True) / n)
+            sd = np.where(sd > 0, sd, spread)
+        keep = dev <= _CLIP_SD * sd
     return keep, np.squeeze(sd, axis=axis)
 
 
@@ -58,6 +65,8 @@ def robust_mean(x: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
 
 
 def summarise_dwell(d: Dwell, accel_model: AccelTemperatureModel) -> DwellSummary:
+    """Raises MethodInputError for samples that are not finite (dwell.require_finite_samples)."""
+    require_finite_samples(d)
     g_mean, g_sd = robust_mean(d.gyro_dps, axis=0)
     alpha = correct_acceleration_g(d.accel_mps2, d.temp_c, accel_model).mean(axis=0)
     roll = float(np.arctan2(alpha[1], alpha[2]))

@@ -4,7 +4,9 @@ The samples are sorted into `n_bins` equal bins spanning [min, max] of the signa
 bin i, omega_i^m its centre value, m_max the largest count. Eq. 10: the mean of the bin values weighted
 by their counts over the bins with m_i > gamma * m_max. Eq. 11 adds the condition |omega_i^m| < limit
 (0.02 deg/s for the accelerometer-derived rate). NaN when no bin qualifies. A constant signal returns
-its value.
+its value; so does one whose range is too small for n_bins distinct bin edges at its magnitude (all
+its values agree to float resolution). A range that overflows (values near +-1e308 of both signs) has
+no bins: NaN, so Eq. 12 reports the position missing.
 """
 
 import numpy as np
@@ -26,8 +28,10 @@ def frequency_weighted_mean(
     if not (0.0 < gamma < 1.0) or n_bins < 1:
         raise ValueError(f"need 0 < gamma < 1 and n_bins >= 1, got gamma={gamma!r}, n_bins={n_bins!r}")
     lo, hi = float(v.min()), float(v.max())
-    if hi == lo:
-        centres = np.array([lo])
+    if not np.isfinite(hi - lo):
+        return float("nan")
+    if hi == lo or not np.all(np.diff(np.linspace(lo, hi, n_bins + 1)) > 0):
+        centres = np.array([0.5 * lo + 0.5 * hi])
         counts = np.array([v.size])
     else:
         counts, edges = np.histogram(v, bins=n_bins, range=(lo, hi))

@@ -39,7 +39,12 @@ def fit_phase_deg(yaw_deg, rate_dps, amplitude_dps: float) -> float:
     start = float(grid[np.argmin(cost)])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", OptimizeWarning)
-        popt, _ = curve_fit(model, yaw, rate, p0=[start])
+        try:
+            popt, _ = curve_fit(model, yaw, rate, p0=[start])
+        except RuntimeError:
+            # curve_fit gave up (its evaluation limit, seen on values that barely vary): the same
+            # least-squares problem solved by Newton steps from the same grid start.
+            return float(fit_phase_deg_batch(np.degrees(yaw), rate[None, :], amplitude_dps)[0])
     return wrap_360(np.degrees(popt[0]))
 
 

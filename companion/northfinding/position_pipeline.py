@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.exceptions import MethodInputError
 from companion.northfinding.accel_correction import (
     AccelTemperatureModel,
     correct_acceleration_g,
@@ -16,7 +17,7 @@ from companion.northfinding.accel_correction import (
 from companion.northfinding.accel_rate import accel_rate_dps
 from companion.northfinding.attitude import tilt_from_acceleration
 from companion.northfinding.c_frame_rates import c_frame_rates_dps
-from companion.northfinding.dwell import Dwell
+from companion.northfinding.dwell import Dwell, require_finite_samples
 from companion.northfinding.frequency_weighted_mean import (
     PAPER_ACCEL_RATE_LIMIT_DPS,
     PAPER_BINS,
@@ -85,13 +86,21 @@ def position_means(dwell: Dwell, accel_model: AccelTemperatureModel, params: Pap
 
 
 def position_means_batch(dwells, accel_model: AccelTemperatureModel, params: PaperPipelineParams) -> list[PositionMeans]:
-    """position_means for many dwells, in order; dwells of equal length are filtered together."""
+    """position_means for many dwells, in order; dwells of equal length are filtered together. Raises
+    MethodInputError for a dwell the chain cannot take (samples not finite, fewer than 2, times not
+    increasing); a dwell whose signals overflow (1e308 in a 2-sample dwell) gets NaN means, which Eq. 12
+    reports as a missing position."""
     dwells = list(dwells)
     out: list[PositionMeans | None] = [None] * len(dwells)
     groups: dict[int, list[int]] = {}
     for i, d in enumerate(dwells):
+        require_finite_samples(d)
         if d.n_samples < 2:
-            raise ValueError(f"lap {d.lap} position {d.position}: a dwell needs at least 2 samples")
+            raise MethodInputError(f"lap {d.lap} position {d.position}: the paper's pipeline needs at least 2 samples in a dwell "
+                                   f"(Eq. A2 differentiates the tilt), got {d.n_samples}")
+        if not d.sample_interval_s > 0.0:
+            raise MethodInputError(f"lap {d.lap} position {d.position}: the sample times do not increase (median spacing "
+                                   f"{d.sample_interval_s:g} s), so Eq. A2 has no rate")
         groups.setdefault(d.n_samples, []).append(i)
     for members in groups.values():
         for i, means in zip(members, _equal_length_means([dwells[i] for i in members], accel_model, params)):
@@ -100,6 +109,11 @@ def position_means_batch(dwells, accel_model: AccelTemperatureModel, params: Pap
 
 
 def _equal_length_means(dwells: list[Dwell], accel_model, params) -> list[PositionMeans]:
+    with np.errstate(all="ignore"):
+        return _equal_length_means_unchecked(dwells, accel_model, params)
+
+
+def _equal_length_means_unchecked(dwells: list[Dwell], accel_model, params) -> list[PositionMeans]:
     gyro = np.stack([d.gyro_dps for d in dwells])
     accel = np.stack([d.accel_mps2 for d in dwells])
     temp = np.stack([d.temp_c for d in dwells])
@@ -107,8 +121,7 @@ def _equal_length_means(dwells: list[Dwell], accel_model, params) -> list[Positi
     m, n = temp.shape
     alpha = correct_acceleration_g(accel, temp, accel_model)
     alpha_r = _rkf(alpha[..., :2], params.q_acceleration)
-    phi_c, theta_c = tilt_from_acceleration(np.concatenate([alpha_r, alpha[..., 2:]], axis=2).reshape(m * n, 3))
-    phi_c, theta_c = phi_c.reshape(m, n), theta_c.reshape(m, n)
+    phi_c, theta_c = _tilt(np.concatenate([alpha_r, alpha[..., 2:]], axis=2))
     omega_a = accel_rate_dps(phi_c, theta_c, dt)
     omega_ar = _rkf(omega_a, params.q_accel_rate)
     omega_r = _rkf(gyro[..., :2], params.q_gyro_rate)
@@ -117,10 +130,10 @@ def _equal_length_means(dwells: list[Dwell], accel_model, params) -> list[Positi
     lim = params.accel_rate_limit_dps
     return [
         PositionMeans(
-            omega_x_c=frequency_weighted_mean(omega_c[k, :, 0], **fwm),
-            omega_y_c=frequency_weighted_mean(omega_c[k, :, 1], **fwm),
-            omega_x_ar=frequency_weighted_mean(omega_ar[k, :, 0], abs_limit=lim, **fwm),
-            omega_y_ar=frequency_weighted_mean(omega_ar[k, :, 1], abs_limit=lim, **fwm),
+            omega_x_c=_fwm(omega_c[k, :, 0], **fwm),
+            omega_y_c=_fwm(omega_c[k, :, 1], **fwm),
+            omega_x_ar=_fwm(omega_ar[k, :, 0], abs_limit=lim, **fwm),
+            omega_y_ar=_fwm(omega_ar[k, :, 1], abs_limit=lim, **fwm),
             phi_c_deg=float(np.mean(phi_c[k])),
             theta_c_deg=float(np.mean(theta_c[k])),
             temp_c=float(np.mean(temp[k])),
@@ -130,8 +143,36 @@ def _equal_length_means(dwells: list[Dwell], accel_model, params) -> list[Positi
     ]
 
 
+def _tilt(alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4-8 of (m, n, 3) filtered accelerations -> (phi_c, theta_c), each (m, n) deg. A dwell with a
+    sample that is zero or not finite (an overflowing reading) has no tilt: NaN, so it alone is missing."""
+    m, n, _ = alpha.shape
+    ok = np.all(np.isfinite(alpha), axis=(1, 2)) & np.all(np.linalg.norm(alpha, axis=2) > 0.0, axis=1)
+    phi, theta = np.full((m, n), np.nan), np.full((m, n), np.nan)
+    if ok.any():
+        p, t = tilt_from_acceleration(alpha[ok].reshape(-1, 3))
+        phi[ok], theta[ok] = p.reshape(-1, n), t.reshape(-1, n)
+    return phi, theta
+
+
+def _fwm(signal: np.ndarray, **kw) -> float:
+    """Eq. 10 / 11 of one filtered signal; NaN when it is not finite (a non-finite or overflowing input:
+    1e308 in a 2-sample dwell makes the RKF's R infinite), which Eq. 12 reports as a missing position
+    ("... is not a number") instead of failing the whole estimate."""
+    return frequency_weighted_mean(signal, **kw) if np.all(np.isfinite(signal)) else float("nan")
+
+
 def _rkf(y: np.ndarray, q: float) -> np.ndarray:
-    """RKF of (m, n, 2) signals: one at a time for a few, all together for many (same result)."""
-    if y.shape[0] < _BATCH_FROM:
-        return np.stack([robust_kalman_filter(s, q) for s in y])
-    return robust_kalman_filter_batch(y, q)
+    """RKF of (m, n, 2) signals: one at a time for a few, all together for many (same result). A signal
+    that is not finite (an accelerometer reading so large its tilt or rate overflows) gives NaN, so that
+    position alone is missing (_fwm)."""
+    out = np.full(y.shape, np.nan)
+    ok = np.all(np.isfinite(y), axis=(1, 2))
+    good = y[ok]
+    if good.shape[0] == 0:
+        return out
+    if good.shape[0] < _BATCH_FROM:
+        out[ok] = np.stack([robust_kalman_filter(s, q) for s in good])
+    else:
+        out[ok] = robust_kalman_filter_batch(good, q)
+    return out
