@@ -7,18 +7,17 @@ from companion.cli import main
 
 def test_simulate_then_replay_json(tmp_path, capsys):
     out = tmp_path / "rec"
-    assert main(["simulate", "--profile", "tactical-mems", "--laps", "1", "--heading", "101.25", "--seed", "3",
+    assert main(["simulate", "--profile", "tactical-mems", "--laps", "2", "--heading", "101.25", "--seed", "3",
                  "--out", str(out), "--dwell", "5", "--sample-rate", "20"]) == 0
     assert "wrote" in capsys.readouterr().out
     assert main(["replay", str(out), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     for key in ("heading_deg", "laps", "per_lap_heading_deg", "method", "sigma_deg", "truth_heading_deg"):
         assert key in d
-    assert d["method"] == "kalman" and d["laps"] == 1 and d["quality"] == "ok" and d["quality_reasons"] == []
-    assert main(["replay", str(out), "--json", "--method", "paper"]) == 3
+    assert d["method"] == "kalman" and d["laps"] == 2 and d["quality"] == "ok" and d["quality_reasons"] == []
+    assert main(["replay", str(out), "--json", "--method", "paper"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["method"] == "paper" and d["quality"] == "rejected" and d["heading_deg"] is None and d["sigma_deg"] is None
-    assert d["quality_reasons"] == ["the method gave no uncertainty"]
+    assert d["method"] == "paper" and d["quality"] == "ok" and d["sigma_deg"] > 0
     assert main(["replay", str(out)]) == 0
     text = capsys.readouterr().out
     assert "heading" in text and "truth" in text

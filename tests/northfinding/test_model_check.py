@@ -106,13 +106,25 @@ def test_faulty_dwells_are_left_out_with_the_reason(tactical):
     bad = list(dwells)
     g = bad[5].gyro_dps.copy()
     g[10, 0] = 1e308
-    g[20, 1] = np.nan
+    g[20:20 + g.shape[0] // 50, 1] = 250.0
     bad[5] = replace(bad[5], gyro_dps=g)
     r = estimate_kalman(bad, LAT, load_accel_calibration(), G_SENS)
     assert r.usable and r.quality == "ok"
     (m,) = r.positions_missing
     assert (m.lap, m.position) == (bad[5].lap, bad[5].position)
-    assert m.missing_reason == "sensor fault: gyro x: 1 sample(s) beyond +-4000 deg/s; gyro y: 1 non-finite sample(s)"
+    assert m.missing_reason == "sensor fault: gyro x: 1 sample(s) beyond +-4000 deg/s; gyro y: saturated (2 % of samples at the extreme value)"
+
+
+def test_a_non_finite_sample_is_a_clean_error_naming_the_dwell(tactical):
+    from companion.exceptions import MethodInputError
+
+    dwells, _ = tactical
+    bad = list(dwells)
+    g = bad[5].gyro_dps.copy()
+    g[20, 1] = np.nan
+    bad[5] = replace(bad[5], gyro_dps=g)
+    with pytest.raises(MethodInputError, match=f"lap {bad[5].lap} position {bad[5].position}: gyro samples are not finite"):
+        estimate_kalman(bad, LAT, load_accel_calibration(), G_SENS)
 
 
 def test_the_paper_method_is_rejected_when_it_uses_a_faulty_dwell():
