@@ -1,6 +1,7 @@
 """A simulated ground station (sysid 255) for tests and the main job: it connects to the simulated
 autopilot's GCS port, sends HEARTBEAT at 1 Hz, the north-finder start and cancel commands (both
-COMMAND_LONG) and parameter requests, and keeps what comes back (COMMAND_ACK, STATUSTEXT,
+COMMAND_LONG) and parameter requests, and keeps what comes back (COMMAND_ACK, STATUSTEXT with long ones
+reassembled from their chunks,
 NAMED_VALUE_FLOAT, PARAM_VALUE; NORTH_FINDER_STATUS where a router lets it through)."""
 
 import os
@@ -19,6 +20,28 @@ from companion.mavlink.enums import (
 )
 
 
+class StatustextChunks:
+    """Joins the chunks of long STATUSTEXTs (id != 0, chunk_seq 0, 1, ..., the last shorter than 50 bytes),
+    as QGroundControl does; a text of one message (id 0) passes through."""
+
+    def __init__(self):
+        self._parts: dict[tuple[int, int, int], list[str]] = {}
+
+    def add(self, m) -> str | None:
+        """The whole text once complete, else None (a chunk out of order drops what was gathered)."""
+        if not m.id:
+            return m.text
+        key = (m.get_srcSystem(), m.get_srcComponent(), m.id)
+        parts = self._parts.setdefault(key, [])
+        if m.chunk_seq != len(parts):
+            self._parts.pop(key)
+            return None
+        parts.append(m.text)
+        if len(m.text.encode("utf-8")) < 50:
+            return "".join(self._parts.pop(key))
+        return None
+
+
 class SimGroundStation:
     def __init__(self, url: str, target_system: int = 1, target_component: int = MAV_COMP_ID_ONBOARD_COMPUTER, sysid: int = 255, signing_key: bytes | None = None):
         from pymavlink import mavutil
@@ -32,7 +55,13 @@ class SimGroundStation:
         self.target_system, self.target_component = target_system, target_component
         self.acks, self.texts, self.status, self.params, self.heartbeats = [], [], [], {}, []
         self.named: dict[str, deque] = {}
+        self._chunks = StatustextChunks()
         self._next_hb = None
+
+    def _statustext(self, now: float, m) -> None:
+        text = self._chunks.add(m)
+        if text is not None:
+            self.texts.append((now, m.severity, text))
 
     def poll(self, now: float) -> None:
         if self._next_hb is None or now >= self._next_hb:
@@ -46,7 +75,7 @@ class SimGroundStation:
             if t == "COMMAND_ACK":
                 self.acks.append((now, m))
             elif t == "STATUSTEXT":
-                self.texts.append((now, m.severity, m.text))
+                self._statustext(now, m)
             elif t == "NORTH_FINDER_STATUS":
                 self.status.append((now, m))
             elif t == "NAMED_VALUE_FLOAT":

@@ -48,6 +48,7 @@ from companion.service.states import check_transition
 from companion.service.status_reporter import StatusReporter
 from companion.service.vehicle_state import VehicleState
 
+STATUSTEXT_MAX_CHUNKS = 4
 log = logging.getLogger(__name__)
 
 __all__ = ["AlignmentOutcome", "NorthFinderService"]
@@ -68,6 +69,8 @@ class NorthFinderService:
         self.state = "idle"
         self.progress = 0
         self.laps_done = 0
+        self.quality = "none"
+        self._statustext_id = 0
         self.tilt_deg: tuple[float, float] | None = None
         self.temp_c: float | None = None
         self.pending_start: cmd.StartRequest | None = None
@@ -105,10 +108,23 @@ class NorthFinderService:
             self.on_event(text)
 
     def statustext(self, severity: int, text: str) -> None:
+        """One STATUSTEXT; a text longer than its 50 bytes goes as up to STATUSTEXT_MAX_CHUNKS chunks with one
+        nonzero id and chunk_seq 0, 1, ..., the last shorter than 50 bytes (its NUL ends the text; an empty
+        chunk follows a text of whole chunks): MAVLink 2's long-statustext convention (common.xml), so a
+        ground station that reassembles shows the whole reason and one that does not shows its start. The
+        run's tlog is flushed with it: what a STATUSTEXT announces is on disk when it is read."""
         self.event(text)
         if self.vehicle.sysid is None:
             return
-        self.link.send(self.mav.statustext_encode(severity, text.encode("utf-8")[:50]))
+        data = text.encode("utf-8")[: 50 * STATUSTEXT_MAX_CHUNKS - 1].decode("utf-8", "ignore").encode("utf-8")
+        if len(data) <= 50:
+            self.link.send(self.mav.statustext_encode(severity, data))
+        else:
+            self._statustext_id = self._statustext_id % 0xFFFF + 1
+            chunks = [data[i: i + 50] for i in range(0, len(data), 50)] + ([b""] if len(data) % 50 == 0 else [])
+            for seq, chunk in enumerate(chunks):
+                self.link.send(self.mav.statustext_encode(severity, chunk, self._statustext_id, seq))
+        self.link.flush_tlog()
 
     def set_state(self, state: str, why: str = "") -> None:
         """Every state change is one structured log line (journalctl -u north-finder | grep state_change)
@@ -223,6 +239,9 @@ class NorthFinderService:
 
     # ---- runs ----------------------------------------------------------------------------------
     def auto_start_due(self) -> bool:
+        """Whether an automatic alignment starts now. Not after a run whose estimate the model check refused
+        (rejected, or degraded and not injected): its cause (a wrong latitude, a faulty gyro) would refuse
+        the next one too, so the turntable waits for a start from the ground station."""
         if not self.params.auto_align or self.running or self.pending_start is not None or self.single_alignment:
             return False
         if not self.stage.known and (not self.homing.has_switch or self.homing.failed):
@@ -232,10 +251,12 @@ class NorthFinderService:
             return False
         if self.outcomes and not self.outcomes[-1].ok and now - self._last_end_s < self.params.stationary_s:
             return False
+        if self.outcomes and self.outcomes[-1].result is not None and not self.outcomes[-1].ok:
+            return False
         return self.vehicle.still_for_s(now) >= self.params.stationary_s and not self.latitude_refusal()
 
     def run_alignment(self, request: cmd.StartRequest, resume=None) -> AlignmentOutcome:
-        self.running, self.gate.cancel_requested, self.progress, self.laps_done = True, False, 0, 0
+        self.running, self.gate.cancel_requested, self.progress, self.laps_done, self.quality = True, False, 0, 0, "none"
         if resume is None:
             self.pending_start = None
         self.injector.hold(self.clock.monotonic_s())

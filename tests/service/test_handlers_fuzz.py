@@ -43,6 +43,9 @@ class CapturingLink:
     def start_tlog(self, path):
         pass
 
+    def flush_tlog(self):
+        pass
+
     def stop_tlog(self):
         pass
 

@@ -46,6 +46,7 @@ def test_ground_station_run_to_completion_with_progress_and_acceptance(svc):
     assert named["NF_STATE"][-1][1] == mavlink.NORTH_FINDER_STATE_INJECTING and abs(named["NF_HDG"][-1][1] - out.heading_deg) < 0.5
     assert named["NF_PROG"][-1][1] == 100 and named["NF_SIG"][-1][1] >= out.sigma_deg
     assert abs(named["NF_EKF_ERR"][-1][1]) < 1.0
+    assert named["NF_QUAL"][-1][1] == mavlink.NORTH_FINDER_QUALITY_OK and out.result.quality == "ok"
     assert svc.ground_station.status == [] and "NORTH_FINDER_STATUS" in svc.autopilot.log.dropped_unknown
     assert "NF: acquiring" in texts and "NF: injecting" in texts
 
@@ -174,6 +175,8 @@ def test_bad_start_parameters_are_denied_with_a_reason(svc, params, why):
     serve_until(svc, lambda s: False, max_s=4.0)
     assert acks(svc, DENIED) and not svc.service.outcomes
     assert any(why in e for e in svc.events)
+    refusal = [t for _, _, t in svc.ground_station.texts if t.startswith("NF: start: ")]
+    assert len(refusal) == 1 and refusal[0] in svc.events and why in refusal[0]
 
 
 def test_unknown_command_is_unsupported(svc):
