@@ -6,8 +6,9 @@ between calls, and time gaps between blocks (turntable moves, leveling) are brid
 transition of each process, so the Allan curve is honoured whatever the schedule.
 """
 
+from itertools import accumulate
+
 import numpy as np
-from scipy.signal import lfilter
 
 from sim.bias_instability import flat_floor_sum
 
@@ -60,7 +61,7 @@ class SensorNoise:
             else:
                 x = np.empty_like(drive)
                 for k in range(tau.size):
-                    x[k], _ = lfilter([1.0], [1.0, -phi[k]], drive[k], zi=[x0[k]])
+                    x[k] = _first_order_recursion(drive[k], float(phi[k]), float(x0[k]))
             self._gm[axis] = x[:, -1].copy()
             out[:, axis] += x.sum(axis=0)
         self._t_s = t0_s + (n - 1) * dt_s
@@ -79,3 +80,12 @@ class SensorNoise:
             if len(self._power_cache) < 32:
                 self._power_cache[key] = hit
         return hit
+
+
+def _first_order_recursion(drive: np.ndarray, phi: float, x0: float) -> np.ndarray:
+    """x[0] = d[0] + x0, x[i] = d[i] + phi * x[i-1]: scipy.signal.lfilter([1], [1, -phi], d, zi=[x0]) to the
+    bit, without importing scipy.signal (77 MB of resident memory, most of the service's on the emulated
+    rig; docs/benchmarks.md)."""
+    d = drive.tolist()
+    d[0] = d[0] + x0
+    return np.fromiter(accumulate(d, lambda prev, x: x + phi * prev), float, len(d))
