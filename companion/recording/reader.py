@@ -38,7 +38,10 @@ from companion.recording.schema import (
 )
 from companion.yaml_fields import safe_load_unique
 
-READ_BLOCK_BYTES = 4 << 20
+READ_BLOCK_BYTES = 1 << 20
+"""Text parsed at a time. np.loadtxt holds a block about five times over while it parses (its tokenizer
+keeps 4-byte characters), so 4 MiB blocks cost some 20 MB at the peak for no speed: 1 MiB parses as fast
+(docs/benchmarks.md)."""
 _SAMPLE_RATE_TOLERANCE = 0.05
 _COMPLETE_DWELL_FRACTION = 0.9
 
@@ -145,9 +148,9 @@ class DwellReader:
         self._used = True
         state = _ParseState(self.path, self.meta)
         truncated = False
-        for first_line, block, cut in _line_blocks(self.path, self.warnings, self.on_progress):
+        for first_line, block, n_lines, cut in _line_blocks(self.path, self.warnings, self.on_progress):
             truncated = truncated or cut
-            for dwell in state.feed(block, first_line):
+            for dwell in state.feed(block, first_line, n_lines):
                 yield self._counted(dwell)
         last = state.finish()
         if last is not None and not (truncated and self.meta is not None and self._cut_short(last)):
@@ -190,11 +193,11 @@ class _ParseState:
         self.seen: set[tuple[int, int]] = set()
         self.spacings_s: list[float] = []
 
-    def feed(self, block: bytes, first_line: int) -> list[Dwell]:
-        """Parse and check one block of whole lines starting at line first_line; the dwells it completes.
-        Of several errors the first in the file is raised (for a line, in the order of the checks), so
-        where the blocks are cut never changes the message."""
-        v, bad_line = _parse_block(self.path, block, first_line)
+    def feed(self, block: bytes, first_line: int, n_lines: int) -> list[Dwell]:
+        """Parse and check one block of n_lines whole lines starting at line first_line; the dwells it
+        completes. Of several errors the first in the file is raised (for a line, in the order of the
+        checks), so where the blocks are cut never changes the message."""
+        v, bad_line = _parse_block(self.path, block, first_line, n_lines)
         value_error = self._first_value_error(v, first_line)
         done = self._take_runs(v[: value_error[0]] if value_error else v, first_line)
         if value_error:
@@ -290,9 +293,9 @@ class _ParseState:
         return row, message
 
 
-def _line_blocks(path: Path, warnings: list[str], on_progress) -> Iterator[tuple[int, bytes, bool]]:
-    """(first line number, whole lines, cut) blocks of the body after a checked header; cut is True for the
-    last block when the file ended inside a line or the compressed stream ended early."""
+def _line_blocks(path: Path, warnings: list[str], on_progress) -> Iterator[tuple[int, bytes, int, bool]]:
+    """(first line number, whole lines, their number, cut) blocks of the body after a checked header; cut
+    is True for the last block when the file ended inside a line or the compressed stream ended early."""
     total = max(path.stat().st_size, 1)
     source = _ByteBlocks(path)
     pending = b""
@@ -318,8 +321,9 @@ def _line_blocks(path: Path, warnings: list[str], on_progress) -> Iterator[tuple
             raise RecordingFormatError(f"{path}: line {at}: longer than {MAX_LINE_BYTES} bytes (no line end)")
         if cut:
             whole = buf[:cut]
-            yield line, whole, False
-            line += whole.count(b"\n")
+            n_lines = whole.count(b"\n")
+            yield line, whole, n_lines, False
+            line += n_lines
     if source.truncated:
         warnings.append(f"{path}: compressed stream ends early (crash during write); reading what it holds")
     if not header_done:
@@ -330,7 +334,7 @@ def _line_blocks(path: Path, warnings: list[str], on_progress) -> Iterator[tuple
     if pending:
         warnings.append(f"{path}: line {line} has no line end: a write cut short, dropped")
     if pending or source.truncated:
-        yield line, b"", True
+        yield line, b"", 0, True
 
 
 class _ByteBlocks:
@@ -456,13 +460,13 @@ def _text(path: Path, raw: bytes, first_line: int) -> str:
         raise RecordingFormatError(f"{path}: line {line}: not UTF-8 text") from None
 
 
-def _parse_block(path: Path, block: bytes, first_line: int) -> tuple[np.ndarray, RecordingFormatError | None]:
-    """The rows of a block of whole lines, and the error of its first bad line (None if none): the rows
-    are then those before it. np.loadtxt parses; it skips empty lines, so a row count short of the line
-    count, a parse error or a wrong column count sends the block to the line-by-line search."""
+def _parse_block(path: Path, block: bytes, first_line: int, n_lines: int) -> tuple[np.ndarray, RecordingFormatError | None]:
+    """The rows of a block of n_lines whole lines, and the error of its first bad line (None if none): the
+    rows are then those before it. np.loadtxt parses (numpy's C parser; no pure-numpy parse we tried is
+    faster, docs/benchmarks.md); it skips empty lines, so a row count short of the line count, a parse
+    error or a wrong column count sends the block to the line-by-line search."""
     if not block:
         return np.empty((0, len(COLUMNS))), None
-    n_lines = block.count(b"\n")
     if not block.startswith(b"\n"):
         try:
             values = np.loadtxt(io.BytesIO(block), delimiter=",", comments=None, ndmin=2, dtype=float, encoding="ascii")
@@ -477,7 +481,7 @@ def _parse_block(path: Path, block: bytes, first_line: int) -> tuple[np.ndarray,
     prefix = block[: _line_offset(block, index)]
     if not prefix:
         return np.empty((0, len(COLUMNS))), error
-    rows, earlier = _parse_block(path, prefix, first_line)
+    rows, earlier = _parse_block(path, prefix, first_line, index)
     return rows, earlier or error
 
 

@@ -42,12 +42,17 @@ class RecordingSummary:
 
 def summarise_recording(directory, accel_model: AccelTemperatureModel, pipeline: PaperPipelineParams | None = None,
                         on_progress: Callable[[float], None] | None = None) -> RecordingSummary:
-    """Read a recording once into DwellStats (with the paper's per-position results when `pipeline`)."""
+    """Read a recording once into DwellStats (with the paper's per-position results when `pipeline`).
+    Without the pipeline every dwell is summarised on its own as it is read (one dwell's samples in
+    memory); the paper's filters take BATCH_DWELLS at a time."""
     src = open_recording(directory)
     reader = src.dwells(on_progress)
     stats: list[DwellStats] = []
     batch = []
     for d in reader:
+        if pipeline is None:
+            stats.extend(summarise_dwells([d], accel_model))
+            continue
         batch.append(d)
         if len(batch) >= BATCH_DWELLS + _BATCH_KEEP:
             stats.extend(summarise_dwells(batch[:BATCH_DWELLS], accel_model, pipeline))

@@ -27,6 +27,8 @@ from companion.recording.schema import (
 )
 
 _ROW_FORMAT = "%.6f,%d,%d,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.4f\n"
+_WRITE_ROWS = 1000
+"""Rows formatted at a time: a whole 6000-sample dwell as one Python string and tuple held 4 MB."""
 
 
 class RecordingWriter:
@@ -66,7 +68,9 @@ class RecordingWriter:
         block = np.column_stack([t, np.full(n, lap), np.full(n, position), np.full(n, yaw_deg), g, a, tc])
         if not np.all(np.isfinite(block)):
             raise ValueError(f"lap {lap} position {position}: samples contain NaN or inf")
-        self._write(((_ROW_FORMAT * n) % tuple(block.ravel().tolist())).encode())
+        for i in range(0, n, _WRITE_ROWS):
+            part = block[i:i + _WRITE_ROWS]
+            self._write(((_ROW_FORMAT * part.shape[0]) % tuple(part.ravel().tolist())).encode())
         self._sync()
         self._keys.add((lap, position))
         self._last_t = float(t[-1])
