@@ -21,6 +21,7 @@ class MavlinkLink:
                  reopen_backoff_s: float = 2.0, clock=None):
         dialect.load()
         os.environ["MAVLINK20"] = "1"
+        os.environ.setdefault("MAVLINK_DIALECT", dialect.DIALECT)  # mavutil's import-time default, else its 'all' (6 MB)
         self.url = url
         self.baud = baud
         self.source_system = source_system
