@@ -442,15 +442,19 @@ def _cmd_run(args) -> int:
     if args.out:
         config = replace(config, recordings_dir=Path(args.out))
     events = [] if args.json else None
+    bar = None if args.json else Progress("run", 100)
 
     def show(text: str) -> None:
         if events is None:
+            bar.clear()
             print(text, flush=True)
         else:
             events.append(text)
 
     bundle = build_service(config, args.profile, args.laps, on_event=show)
     service = bundle.service
+    if bar is not None:
+        service.on_progress = lambda percent, label: bar.update(min(percent, 99), f"run: {label}")
     import signal
 
     def stop(signum, frame):
@@ -471,6 +475,8 @@ def _cmd_run(args) -> int:
     try:
         service.serve(until=(lambda s: s.alignment_done() or (config.service.link == "sim" and s.waits_for_homing)) if once else None,
                       max_s=limit_s)
+        if bar is not None:
+            bar.clear()
         if service.stop_requested:
             return stopped()
         if not service.outcomes and not service.stage.known:

@@ -62,6 +62,8 @@ class NorthFinderService:
         self.link, self.clock, self.rig, self.accel_model = link, clock, rig, accel_model
         self.recordings_dir = Path(recordings_dir)
         self.pollers, self.observers, self.on_event = pollers, observers, on_event
+        self.on_progress: Callable[[int, str], None] | None = None
+        """Called with the run's progress (percent) and a label about once a second of service time."""
         self.mav = link.mav
         self.vehicle = VehicleState(settings.stillness, settings.heartbeat_timeout_s)
         self.started_s = clock.monotonic_s()
@@ -266,8 +268,11 @@ class NorthFinderService:
                 and self.pending_homing is None)
 
     def update_progress(self) -> None:
-        if self.current_run is not None:
-            self.current_run.update_progress()
+        run = self.current_run
+        if run is not None:
+            run.update_progress()
+            if self.on_progress is not None:
+                self.on_progress(self.progress, f"{self.state}, {len(run.collector.dwells)} dwells")
 
     def offer_resume(self, directory: Path, entry: JournalEntry) -> None:
         """A run cut short by a crash or a power cut (resume.py)."""
