@@ -16,6 +16,7 @@ from companion.hardware import adxl355 as adx
 from companion.hardware import mpu9250 as mpu
 from companion.hardware.gpio_stepper import SEQUENCES
 from companion.northfinding.accel_correction import STANDARD_GRAVITY_MPS2
+from sim.recent import append_recent
 from sim.world import SimWorld
 
 
@@ -73,7 +74,7 @@ class EmulatedMpu9250(_FaultyDevice):
     def write_byte_data(self, address: int, reg: int, value: int) -> None:
         self._check_address(address)
         self._maybe_fail()
-        self.writes.append((reg, value))
+        append_recent(self.writes, (reg, value))
         if reg == mpu.PWR_MGMT_1 and value & mpu.H_RESET:
             who = self.regs[mpu.WHO_AM_I]
             self.regs[:] = bytes(128)
@@ -135,7 +136,7 @@ class EmulatedAdxl355(_FaultyDevice):
         self.regs[adx.DEVID_AD], self.regs[adx.DEVID_MST], self.regs[adx.PARTID] = devid_ad, devid_mst, partid
 
     def _write(self, reg: int, value: int) -> None:
-        self.writes.append((reg, value))
+        append_recent(self.writes, (reg, value))
         if reg == adx.RESET and value == adx.RESET_CODE:
             ids = bytes(self.regs[0:3])
             self._power_on()
@@ -219,7 +220,7 @@ class EmulatedLineRequest:
         if set(values) != set(self.lines):
             raise ValueError(f"set_values for lines {sorted(values)}, request holds {sorted(self.lines)}")
         pattern = tuple(int(bool(getattr(values[line], "value", values[line]))) for line in self.lines)
-        self.history.append(pattern)
+        append_recent(self.history, pattern)
         if pattern == (0, 0, 0, 0):
             if self.motor is not None:
                 self.motor.release()

@@ -7,6 +7,7 @@ import os
 from collections import deque
 
 from companion.service import dialect
+from sim.recent import append_recent
 
 
 class SimGroundStation:
@@ -34,17 +35,17 @@ class SimGroundStation:
                 break
             t = m.get_type()
             if t == "COMMAND_ACK":
-                self.acks.append((now, m))
+                append_recent(self.acks, (now, m))
             elif t == "STATUSTEXT":
-                self.texts.append((now, m.severity, m.text))
+                append_recent(self.texts, (now, m.severity, m.text))
             elif t == "NORTH_FINDER_STATUS":
-                self.status.append((now, m))
+                append_recent(self.status, (now, m))
             elif t == "NAMED_VALUE_FLOAT":
                 self.named.setdefault(m.name, deque(maxlen=3600)).append((now, m.value))
             elif t == "PARAM_VALUE" and m.get_srcComponent() == self.target_component:
                 self.params[m.param_id] = m.param_value
             elif t == "HEARTBEAT":
-                self.heartbeats.append((now, m.get_srcSystem(), m.get_srcComponent(), m.type))
+                append_recent(self.heartbeats, (now, m.get_srcSystem(), m.get_srcComponent(), m.type))
 
     def start(self, laps=0.0, target_sigma_deg=0.0, method=0.0, time_limit_s=0.0, p5=0.0, p6=0.0, p7=0.0, target_system=None, command=None) -> None:
         d = dialect.load()
