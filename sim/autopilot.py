@@ -27,8 +27,11 @@ turns with the vehicle.
 
 import math
 import os
+import re
 from collections import deque
 from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
 
 from companion.northfinding.circular import wrap_360
 from companion.service import dialect
@@ -97,6 +100,26 @@ class SimAutopilotLog:
     commands: list = field(default_factory=list)
 
 
+@lru_cache(maxsize=1)
+def ardupilot_message_ids() -> frozenset[int]:
+    """The ids of the messages ArduPilot knows: those of pymavlink's ardupilotmega.xml and its includes,
+    read from the XML (importing the generated ardupilotmega module would hold 5 MB for this set)."""
+    import pymavlink
+
+    base = Path(pymavlink.__file__).resolve().parent / "dialects" / "v20"
+    ids: set[int] = set()
+    todo, seen = ["ardupilotmega.xml"], set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        text = (base / name).read_text()
+        ids.update(int(i) for i in re.findall(r'<message\s+id="(\d+)"', text))
+        todo.extend(re.findall(r"<include>\s*([^<\s]+)\s*</include>", text))
+    return frozenset(ids)
+
+
 class SimAutopilot:
     def __init__(self, clock, companion_url: str, truth: BaseHeading, mount_yaw_offset_deg: float = 0.0, sysid: int = 1,
                  params: dict | None = None, signing_key: bytes | None = None, origin_latitude_deg: float | None = None, events=(),
@@ -104,7 +127,6 @@ class SimAutopilot:
         """truth: the turntable base's true heading, shared with the simulated rig; the vehicle's is that
         less the mount offset."""
         from pymavlink import mavutil
-        from pymavlink.dialects.v20 import ardupilotmega
 
         dialect.load()
         os.environ["MAVLINK20"] = "1"
@@ -112,7 +134,7 @@ class SimAutopilot:
         self.sysid = sysid
         self.truth = truth
         self.mount_yaw_offset_deg = float(mount_yaw_offset_deg)
-        self.known_ids = frozenset(ardupilotmega.mavlink_map)
+        self.known_ids = ardupilot_message_ids()
         self.params = dict(CONFIGURED_PARAMS if params is None else params)
         self.active_viso_type = self.params["VISO_TYPE"]
         self.origin_latitude_deg = origin_latitude_deg
