@@ -9,6 +9,7 @@ the link is closed and reopened after `reopen_backoff_s`, while the service goes
 import logging
 import os
 import struct
+import sys
 import time
 
 from companion.service import dialect
@@ -37,6 +38,10 @@ class MavlinkLink:
         self._open()
 
     def _open(self) -> None:
+        if "pymavlink.mavutil" not in sys.modules:
+            # mavutil imports the MAVLink 1 'all' dialect for pyinstaller only, ignoring an ImportError:
+            # 4 MB a MAVLink 2 service never uses (None in sys.modules makes that import fail).
+            sys.modules.setdefault("pymavlink.dialects.v10.all", None)
         from pymavlink import mavutil
 
         self.conn = mavutil.mavlink_connection(self.url, baud=self.baud, source_system=self.source_system,
