@@ -64,24 +64,11 @@ def test_run_inject_for_refuses_a_negative_time(tmp_path, capsys):
 
 
 def test_long_commands_draw_progress_only_on_a_terminal(capsys, monkeypatch, tmp_path):
-    from tests_support import GOLDEN
+    from tests_support import GOLDEN, Terminal
 
     import companion.progress
 
     assert main(["replay", str(GOLDEN)]) == 0 and "\r" not in capsys.readouterr().err
-
-    class Terminal:
-        def __init__(self):
-            self.text = ""
-
-        def isatty(self):
-            return True
-
-        def write(self, s):
-            self.text += s
-
-        def flush(self):
-            pass
 
     term = Terminal()
     monkeypatch.setattr(companion.progress.sys, "stderr", term)

@@ -2,23 +2,10 @@
 when stderr is not a terminal."""
 
 from svc_support import fast_config_file
+from tests_support import Terminal
 
 import companion.progress
 from companion.cli import main
-
-
-class Terminal:
-    def __init__(self):
-        self.text = ""
-
-    def isatty(self):
-        return True
-
-    def write(self, s):
-        self.text += s
-
-    def flush(self):
-        pass
 
 
 def test_run_draws_progress_on_a_terminal_only(tmp_path, monkeypatch, capsys):
