@@ -40,8 +40,8 @@ NEUTRAL_CWD = "/"
 PYTHONPATH, so run from a checkout they would import it instead of the --code one."""
 
 
-def peak_rss_mb(argv: list[str], env: dict) -> tuple[float, float]:
-    """(peak RSS in MB, wall time in s) of one child process; raises if it fails."""
+def peak_rss_mb(argv: list[str], env: dict) -> tuple[float, float, float]:
+    """(peak RSS in MB, wall time in s, CPU time in s) of one child process; raises if it fails."""
     t0 = time.perf_counter()
     p = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=NEUTRAL_CWD)
     _, status, usage = os.wait4(p.pid, 0)
@@ -50,7 +50,7 @@ def peak_rss_mb(argv: list[str], env: dict) -> tuple[float, float]:
     p.stderr.close()
     if os.waitstatus_to_exitcode(status) != 0:
         raise SystemExit(f"{' '.join(argv)} failed: {err}")
-    return usage.ru_maxrss / 1024.0, wall
+    return usage.ru_maxrss / 1024.0, wall, usage.ru_utime + usage.ru_stime
 
 
 def make_recording(out: Path, laps: int) -> Path:
@@ -164,16 +164,16 @@ def main() -> None:
                     argv = [sys.executable, "-m", "companion"] + [a.format(rec=rec, tmp=tmp) for a in JOBS[job]]
                     got.append(peak_rss_mb(argv, env))
                 runs.setdefault((job, code or "installed"), []).append(got)
-                print(f"{job} [{code or 'installed'}]: " + ", ".join(f"{m:.0f} MB {w:.1f} s" for m, w in got), file=sys.stderr, flush=True)
-    rows = [(job, code, [tuple(statistics.median(r[i][k] for r in got) for k in (0, 1)) for i in range(len(recs))])
+                print(f"{job} [{code or 'installed'}]: " + ", ".join(f"{m:.0f} MB {w:.1f} s {c:.1f} s CPU" for m, w, c in got), file=sys.stderr, flush=True)
+    rows = [(job, code, [tuple(statistics.median(r[i][k] for r in got) for k in (0, 1, 2)) for i in range(len(recs))])
             for (job, code), got in runs.items()]
     names = [r.name for r in recs]
     if args.repeats > 1:
         print(f"medians of {args.repeats} rounds")
-    print(f"| job | code | peak RSS {names[0]} (MB) | wall {names[0]} (s) | peak RSS {names[1]} (MB) | wall {names[1]} (s) | RSS ratio |")
-    print("|---|---|---:|---:|---:|---:|---:|")
-    for job, code, ((m0, w0), (m1, w1)) in rows:
-        print(f"| `{job}` | {code} | {m0:.0f} | {w0:.1f} | {m1:.0f} | {w1:.1f} | {m0 / m1:.2f} |")
+    print(f"| job | code | peak RSS {names[0]} (MB) | wall {names[0]} (s) | CPU {names[0]} (s) | peak RSS {names[1]} (MB) | wall {names[1]} (s) | CPU {names[1]} (s) | RSS ratio |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for job, code, ((m0, w0, c0), (m1, w1, c1)) in rows:
+        print(f"| `{job}` | {code} | {m0:.0f} | {w0:.1f} | {c0:.1f} | {m1:.0f} | {w1:.1f} | {c1:.1f} | {m0 / m1:.2f} |")
 
 
 if __name__ == "__main__":
