@@ -18,6 +18,7 @@ from companion.mavlink.enums import (
     MAV_STATE_ACTIVE,
     MAV_TYPE_GCS,
 )
+from sim.recent import append_recent
 
 
 class StatustextChunks:
@@ -61,7 +62,7 @@ class SimGroundStation:
     def _statustext(self, now: float, m) -> None:
         text = self._chunks.add(m)
         if text is not None:
-            self.texts.append((now, m.severity, text))
+            append_recent(self.texts, (now, m.severity, text))
 
     def poll(self, now: float) -> None:
         if self._next_hb is None or now >= self._next_hb:
@@ -73,17 +74,17 @@ class SimGroundStation:
                 break
             t = m.get_type()
             if t == "COMMAND_ACK":
-                self.acks.append((now, m))
+                append_recent(self.acks, (now, m))
             elif t == "STATUSTEXT":
                 self._statustext(now, m)
             elif t == "NORTH_FINDER_STATUS":
-                self.status.append((now, m))
+                append_recent(self.status, (now, m))
             elif t == "NAMED_VALUE_FLOAT":
                 self.named.setdefault(m.name, deque(maxlen=3600)).append((now, m.value))
             elif t == "PARAM_VALUE" and m.get_srcComponent() == self.target_component:
                 self.params[m.param_id] = m.param_value
             elif t == "HEARTBEAT":
-                self.heartbeats.append((now, m.get_srcSystem(), m.get_srcComponent(), m.type))
+                append_recent(self.heartbeats, (now, m.get_srcSystem(), m.get_srcComponent(), m.type))
 
     def start(self, laps=0.0, target_sigma_deg=0.0, method=0.0, time_limit_s=0.0, p5=0.0, p6=0.0, p7=0.0, target_system=None, command=None) -> None:
         d = dialect.load()

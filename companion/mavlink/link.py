@@ -9,6 +9,7 @@ the link is closed and reopened after `reopen_backoff_s`, while the service goes
 import logging
 import os
 import struct
+import sys
 import time
 
 from companion.mavlink import dialect
@@ -21,6 +22,7 @@ class MavlinkLink:
                  reopen_backoff_s: float = 2.0, clock=None):
         dialect.load()
         os.environ["MAVLINK20"] = "1"
+        os.environ.setdefault("MAVLINK_DIALECT", dialect.DIALECT)  # mavutil's import-time default, else its 'all' (6 MB)
         self.url = url
         self.baud = baud
         self.source_system = source_system
@@ -36,6 +38,10 @@ class MavlinkLink:
         self._open()
 
     def _open(self) -> None:
+        if "pymavlink.mavutil" not in sys.modules:
+            # mavutil imports the MAVLink 1 'all' dialect for pyinstaller only, ignoring an ImportError:
+            # 4 MB a MAVLink 2 service never uses (None in sys.modules makes that import fail).
+            sys.modules.setdefault("pymavlink.dialects.v10.all", None)
         from pymavlink import mavutil
 
         self.conn = mavutil.mavlink_connection(self.url, baud=self.baud, source_system=self.source_system,
