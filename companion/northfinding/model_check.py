@@ -9,8 +9,10 @@ inflated by a stated factor, with the reason) or rejected (no heading, with the 
    free-amplitude fit to the robust means of the dwells it used. The norm is corrected for its upward
    (Rice) bias at low signal-to-noise (earth_rate_fit_uv). A wrong latitude, a gyro scale-factor error,
    a vehicle that turned and a bias jump all move A_hat. z = (A_hat - A) / sd with sd = sd(A_hat)
-   combined with AMPLITUDE_MODEL_SD_FRACTION of A (the fits leave out effects of that order, such as
-   cos(tilt), so noise-free data are not judged by their rounding).
+   combined with AMPLITUDE_MODEL_SD_FRACTION of A: a MEMS gyro's scale factor is only known to a few
+   per cent (MPU-9250 data sheet: sensitivity tolerance +-3 %, the simulator's MPU-9250 profiles draw
+   within it), and our heading does not depend on it (A is free), so a unit's ordinary scale error must not
+   degrade its heading; the fits also leave out effects such as cos(tilt).
    |z| > Z_REJECT with a relative misfit |A_hat / A - 1| above AMPLITUDE_REJECT_FRACTION rejects (the
    model is wrong, not slightly off; the reason gives the latitude the data fit instead). Any other
    |z| > Z_LIMIT degrades: a disturbance of the (u, v) vector that changes its length by dA turns it,
@@ -32,14 +34,13 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.stats import chi2 as chi2_dist
 
 from companion.northfinding.earth_rate import EARTH_RATE_DPS, horizontal_earth_rate_dps
 from companion.northfinding.heading_result import HeadingResult
 
 Z_LIMIT = 3.0
 Z_REJECT = 5.0
-AMPLITUDE_MODEL_SD_FRACTION = 0.005
+AMPLITUDE_MODEL_SD_FRACTION = 0.02
 AMPLITUDE_REJECT_FRACTION = 0.25
 CHI2_P_LIMIT = 1e-3
 CHI2_REJECT_FACTOR = 3.0
@@ -222,7 +223,7 @@ def check_estimate(
     count = None
     if innovations is not None and innovations.count > 0:
         c2, count = innovations.chi2, innovations.count
-        p = float(chi2_dist.sf(c2, count)) if math.isfinite(c2) else 0.0
+        p = _chi2_sf(c2, count)
         if p < CHI2_P_LIMIT:
             f = math.sqrt(c2 / count) if math.isfinite(c2) else math.inf
             if f > CHI2_REJECT_FACTOR:
@@ -250,6 +251,43 @@ def apply_check(result: HeadingResult, check: ModelCheck) -> HeadingResult:
         f = check.sigma_factor
         return replace(result, sigma_deg=result.sigma_deg * f, sigma_after_lap_deg=tuple(s * f for s in result.sigma_after_lap_deg), check=check)
     return replace(result, heading_deg=math.nan, sigma_deg=None, check=check)
+
+
+def _chi2_sf(x: float, dof: int) -> float:
+    """P(chi-square(dof) > x) = Q(dof / 2, x / 2), the regularised upper incomplete gamma function, by its
+    series below a + 1 and its continued fraction (modified Lentz) above (Numerical Recipes 6.2). Plain
+    Python: scipy.special would add some 24 MB to the service on the Pi for this one number."""
+    if not math.isfinite(x):
+        return 0.0
+    a, y = 0.5 * dof, 0.5 * max(x, 0.0)
+    if y == 0.0:
+        return 1.0
+    log_front = a * math.log(y) - y - math.lgamma(a)
+    if y < a + 1.0:
+        term = total = 1.0 / a
+        k = a
+        while abs(term) > abs(total) * 1e-15:
+            k += 1.0
+            term *= y / k
+            total += term
+        return max(0.0, 1.0 - total * math.exp(log_front))
+    tiny = 1e-300
+    b = y + 1.0 - a
+    c, d = 1.0 / tiny, 1.0 / b
+    h = d
+    for i in range(1, 10_000):
+        an = -i * (i - a)
+        b += 2.0
+        d = an * d + b
+        d = tiny if abs(d) < tiny else d
+        c = b + an / c
+        c = tiny if abs(c) < tiny else c
+        d = 1.0 / d
+        delta = d * c
+        h *= delta
+        if abs(delta - 1.0) < 1e-15:
+            break
+    return min(1.0, math.exp(log_front) * h)
 
 
 def _finite_or_none(v):

@@ -188,3 +188,13 @@ def test_the_dwell_fit_recovers_the_amplitude_within_its_sigma(heading, amplitud
     fit = earth_rate_fit_dwells(lap, yaw, np.column_stack([gx, gy]))
     assert fit is not None
     assert abs(fit.amplitude_dps - a) < 5 * fit.amplitude_sd_dps + 1e-12
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(0.0, 1e5), dof=st.integers(1, 5000))
+def test_the_chi_square_tail_is_scipys(x, dof):
+    from scipy.stats import chi2
+
+    from companion.northfinding.model_check import _chi2_sf
+
+    assert _chi2_sf(x, dof) == pytest.approx(float(chi2.sf(x, dof)), rel=1e-9, abs=1e-300)
