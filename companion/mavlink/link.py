@@ -8,6 +8,7 @@ the link is closed and reopened after `reopen_backoff_s`, while the service goes
 
 import logging
 import os
+import socket
 import struct
 import sys
 import time
@@ -139,9 +140,32 @@ class MavlinkLink:
             self._failed(exc)
             return False
 
-    def close(self) -> None:
+    def close(self, linger_s: float = 0.5) -> None:
+        """Close the link so that what was sent last arrives. A TCP socket closed with unread input sends a
+        reset, and the peer may then drop the bytes still in flight: on ArduSub SITL the service's last
+        STATUSTEXT ("NF: stopped; autopilot yaw now unaided") never reached the ground station. So a TCP
+        link is half-closed first and read until the peer closes too, for at most linger_s (wall time)."""
         self.stop_tlog()
+        self._half_close_and_drain(linger_s)
         try:
             self.conn.close()
         except OSError:
             pass
+
+    def _half_close_and_drain(self, linger_s: float) -> None:
+        sock = getattr(self.conn, "port", None)
+        if not isinstance(sock, socket.socket) or sock.type != socket.SOCK_STREAM:
+            return
+        try:
+            sock.shutdown(socket.SHUT_WR)
+        except OSError:
+            return
+        deadline = time.monotonic() + linger_s
+        while time.monotonic() < deadline:
+            try:
+                if not sock.recv(65536):
+                    return
+            except BlockingIOError:
+                time.sleep(0.01)
+            except OSError:
+                return
