@@ -46,6 +46,6 @@ def check_paper(result: HeadingResult, stats, latitude_deg: float) -> HeadingRes
                                 [d.summary.gyro_mean_dps[:2] for d in used_stats])
     faulty = {(d.lap, d.position): d.health.problems() for d in stats if d.health.problems()}
     bad = [f"lap {p.lap} position {p.position}: {'; '.join(faulty[(p.lap, p.position)])}" for p in used if (p.lap, p.position) in faulty]
-    stuck = stuck_reason(stats) or (f"method paper used {len(bad)} dwell(s) with sensor faults (it cannot leave them out); first: {bad[0]}"
+    sensor = stuck_reason(stats) or (f"method paper used {len(bad)} dwell(s) with sensor faults (it cannot leave them out); first: {bad[0]}"
                                     if bad else "")
-    return apply_check(result, check_estimate(result, latitude_deg, [p.yaw_deg for p in used], fit, None, stuck))
+    return apply_check(result, check_estimate(result, latitude_deg, [p.yaw_deg for p in used], fit, None, sensor))

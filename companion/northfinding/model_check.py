@@ -185,15 +185,16 @@ def check_estimate(
     used_yaw_deg,
     earth_rate: EarthRateFit | None,
     innovations: InnovationTest | None,
-    stuck_reason: str = "",
+    sensor_reason: str = "",
 ) -> ModelCheck:
-    """The verdict on one estimate (module docstring). used_yaw_deg: yaw of every dwell the method used."""
+    """The verdict on one estimate (module docstring). used_yaw_deg: yaw of every dwell the method used;
+    sensor_reason: why the gyro's data cannot give a heading at all ("" when they can), e.g. stuck_reason."""
     expected = horizontal_earth_rate_dps(latitude_deg)
     rejected, degraded = [], []
     factor = 1.0
     sigma = result.sigma_deg
-    if stuck_reason:
-        rejected.append(stuck_reason)
+    if sensor_reason:
+        rejected.append(sensor_reason)
     if not math.isfinite(result.heading_deg):
         rejected.append("the method gave no finite heading")
     if sigma is None or not math.isfinite(sigma) or sigma <= 0.0:

@@ -21,8 +21,10 @@ class StatusReporter:
         return getattr(dialect.load(), f"NORTH_FINDER_STATE_{self.s.state.upper()}")
 
     def quality_code(self) -> int:
-        """The NORTH_FINDER_QUALITY value of the generated dialect for the latest estimate's verdict."""
-        return getattr(dialect.load(), f"NORTH_FINDER_QUALITY_{self.s.quality.upper()}")
+        """The NORTH_FINDER_QUALITY value of the generated dialect for the latest estimate's verdict ("none"
+        before any; a result without a verdict, HeadingResult.quality "unchecked", is reported as none too)."""
+        quality = "none" if self.s.quality == "unchecked" else self.s.quality
+        return getattr(dialect.load(), f"NORTH_FINDER_QUALITY_{quality.upper()}")
 
     def periodic(self, now: float) -> None:
         s = self.s
