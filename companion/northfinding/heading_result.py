@@ -68,8 +68,8 @@ class HeadingResult:
         return {
             "format_version": RESULT_FORMAT_VERSION,
             "method": self.method,
-            "heading_deg": _num(self.heading_deg),
-            "sigma_deg": _num(self.sigma_deg),
+            "heading_deg": finite_or_none(self.heading_deg),
+            "sigma_deg": finite_or_none(self.sigma_deg),
             "sigma_kind": self.sigma_kind,
             "quality": self.quality,
             "quality_reasons": list(self.quality_reasons),
@@ -77,23 +77,24 @@ class HeadingResult:
             "latitude_deg": self.latitude_deg,
             "laps": self.laps_used,
             "laps_total": self.laps_total,
-            "per_lap_heading_deg": [_num(v) for v in self.per_lap_heading_deg],
+            "per_lap_heading_deg": [finite_or_none(v) for v in self.per_lap_heading_deg],
             "positions_used": sum(1 for p in self.positions if not p.missing_reason),
             "positions_missing": [
                 {"lap": p.lap, "position": p.position, "yaw_deg": p.yaw_deg, "reason": p.missing_reason}
                 for p in self.positions_missing
             ],
             "position_values_dps": [
-                {"lap": p.lap, "position": p.position, "yaw_deg": p.yaw_deg, "value_dps": _num(p.value_dps)}
+                {"lap": p.lap, "position": p.position, "yaw_deg": p.yaw_deg, "value_dps": finite_or_none(p.value_dps)}
                 for p in self.positions
             ],
             "notes": list(self.notes),
-            "heading_after_lap_deg": [_num(v) for v in self.heading_after_lap_deg],
-            "sigma_after_lap_deg": [_num(v) for v in self.sigma_after_lap_deg],
+            "heading_after_lap_deg": [finite_or_none(v) for v in self.heading_after_lap_deg],
+            "sigma_after_lap_deg": [finite_or_none(v) for v in self.sigma_after_lap_deg],
         }
 
 
-def _num(v):
+def finite_or_none(v):
+    """A JSON-ready number: None for None, NaN or infinity, else the float."""
     if v is None:
         return None
     v = float(v)

@@ -4,9 +4,10 @@ Any schedule is accepted (the data's yaw_deg says where each position was). A dw
 scatter is more than 3 times the recording's median (the vehicle moved or was touched; scatter below
 SCATTER_FLOOR_DPS, far under any gyro's noise, counts as none, so a noise-free simulation's rounding
 is not a disturbance) is left out and reported; so is a dwell shorter than 1 s and one whose gyro
-samples are faulty (non-finite, out of range, saturated, quantised, mostly missing: sensor_health.py).
-The estimate then goes through the model check (model_check.py) and carries its verdict. per_lap_heading_deg are independent one-lap estimates (same
-drift rates); the result's heading and sigma use every lap.
+samples are faulty (out of range, saturated, quantised, mostly missing: sensor_health.py). The
+estimate then goes through the model check (model_check.py) and carries its verdict.
+per_lap_heading_deg are independent one-lap estimates (same drift rates); the result's heading and
+sigma use every lap.
 """
 
 import numpy as np

@@ -44,8 +44,7 @@ def check_paper(result: HeadingResult, stats, latitude_deg: float) -> HeadingRes
     used_stats = [by_key[(p.lap, p.position)] for p in used if (p.lap, p.position) in by_key]
     fit = earth_rate_fit_dwells([d.lap for d in used_stats], [d.yaw_deg for d in used_stats],
                                 [d.summary.gyro_mean_dps[:2] for d in used_stats])
-    faulty = {(d.lap, d.position): d.health.problems() for d in stats if d.health.problems()}
-    bad = [f"lap {p.lap} position {p.position}: {'; '.join(faulty[(p.lap, p.position)])}" for p in used if (p.lap, p.position) in faulty]
+    bad = [f"lap {d.lap} position {d.position}: {'; '.join(problems)}" for d in used_stats if (problems := d.health.problems())]
     sensor = stuck_reason(stats) or (f"method paper used {len(bad)} dwell(s) with sensor faults (it cannot leave them out); first: {bad[0]}"
                                     if bad else "")
     return apply_check(result, check_estimate(result, latitude_deg, [p.yaw_deg for p in used], fit, None, sensor))

@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from companion.northfinding.earth_rate import EARTH_RATE_DPS, horizontal_earth_rate_dps
-from companion.northfinding.heading_result import HeadingResult
+from companion.northfinding.heading_result import HeadingResult, finite_or_none
 
 Z_LIMIT = 3.0
 Z_REJECT = 5.0
@@ -89,15 +89,15 @@ class ModelCheck:
         return {
             "quality": self.quality.value,
             "quality_reasons": list(self.reasons),
-            "sigma_factor": _finite_or_none(self.sigma_factor),
+            "sigma_factor": finite_or_none(self.sigma_factor),
             "earth_rate_expected_dph": self.earth_rate_expected_dps * 3600.0,
-            "earth_rate_fitted_dph": None if self.earth_rate_fitted_dps is None else _finite_or_none(self.earth_rate_fitted_dps * 3600.0),
-            "earth_rate_z": _finite_or_none(self.earth_rate_z),
-            "latitude_fitted_deg": _finite_or_none(self.latitude_fitted_deg),
-            "innovation_chi2": _finite_or_none(self.chi2),
+            "earth_rate_fitted_dph": None if self.earth_rate_fitted_dps is None else finite_or_none(self.earth_rate_fitted_dps * 3600.0),
+            "earth_rate_z": finite_or_none(self.earth_rate_z),
+            "latitude_fitted_deg": finite_or_none(self.latitude_fitted_deg),
+            "innovation_chi2": finite_or_none(self.chi2),
             "innovation_count": self.chi2_count,
-            "innovation_p": _finite_or_none(self.chi2_p),
-            "observability": _finite_or_none(self.observability),
+            "innovation_p": finite_or_none(self.chi2_p),
+            "observability": finite_or_none(self.observability),
         }
 
 
@@ -290,9 +290,3 @@ def _chi2_sf(x: float, dof: int) -> float:
             break
     return min(1.0, math.exp(log_front) * h)
 
-
-def _finite_or_none(v):
-    if v is None:
-        return None
-    v = float(v)
-    return v if math.isfinite(v) else None
