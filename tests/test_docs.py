@@ -96,6 +96,69 @@ def test_the_readme_synopsis_lists_every_command_with_its_flags_existing():
     assert sorted(listed) == sorted(_subparsers()), "README.md's command synopsis and the CLI's commands differ"
 
 
+def readme_synopsis_flags() -> dict[str, set[str]]:
+    """command -> the flags README.md's "## Commands" block lists for it (a command's lines run on until
+    the next `north-finder COMMAND` line)."""
+    block = re.search(r"## Commands\s+```\n(.*?)```", text("README.md"), re.S)
+    assert block is not None, "README.md: no ## Commands block"
+    flags: dict[str, set[str]] = {}
+    command = None
+    for line in block.group(1).splitlines():
+        m = re.match(r"north-finder ([a-z][a-z-]*)", line)
+        if line.startswith("north-finder ["):
+            command = None
+            continue
+        if m:
+            command = m.group(1)
+            flags.setdefault(command, set())
+        if command is not None:
+            flags[command] |= set(re.findall(r"(?<![\w-])(--[a-z][a-z-]*)", line))
+    return flags
+
+
+@pytest.mark.parametrize("command", sorted(_subparsers()))
+def test_the_readme_synopsis_lists_every_flag_of_the_command(command):
+    """README.md "## Commands": every flag each command takes is on its synopsis line(s), and no other."""
+    listed = readme_synopsis_flags()[command]
+    taken = {o for a in _subparsers()[command]._actions for o in a.option_strings if o.startswith("--")} - {"--help"}
+    assert sorted(taken - listed) == [], f"README.md: `north-finder {command}` takes these flags, the synopsis lacks them"
+    assert sorted(listed - taken) == [], f"README.md: the synopsis of `north-finder {command}` lists flags it does not take"
+
+
+def documented_examples() -> list[tuple[str, str]]:
+    """(page, arguments) of every complete example on the pages: `north-finder COMMAND --flag ...` in a code
+    span or a code block line, without synopsis brackets or an ellipsis (a shell comment cut off)."""
+    out = []
+    for page in PAGES:
+        s = page.read_text()
+        pieces = re.findall(r"`([^`\n]+)`", s) + [line for block in re.findall(r"```[a-z]*\n(.*?)```", s, re.S)
+                                                  for line in block.splitlines()]
+        for piece in pieces:
+            for m in re.finditer(r"(?:^|[\s/])north-finder ([a-z][a-z-]*(?: +[^ ;&|#]+)*)", piece.split(" #")[0]):
+                args = m.group(1)
+                if "--" in args and "[" not in args and "..." not in args and not args.endswith("--help)"):
+                    out.append((page.name, args))
+    return out
+
+
+def test_the_pages_show_complete_examples():
+    assert len(documented_examples()) >= 10
+
+
+@pytest.mark.parametrize("page, args", sorted(set(documented_examples())))
+def test_every_documented_example_parses(page, args):
+    """An example a reader can paste parses: its command exists, its flags exist and every required one is
+    there. A span without `north-finder` (`replay --method paper`) names a flag and is not checked here."""
+    import shlex
+
+    from companion.app.cli_args import UsageError
+
+    try:
+        _parser().parse_args(shlex.split(args))
+    except UsageError as exc:
+        pytest.fail(f"{page}: `north-finder {args}` does not parse: {exc}")
+
+
 def test_readme_exit_statuses_and_flag_limits():
     found(r"Exit status 3 for a rejected estimate, 2 with a message", "README.md")
     assert EXIT_REJECTED == 3

@@ -193,11 +193,18 @@ def test_a_staged_directory_appears_only_when_complete(tmp_path):
     assert json.dumps(sorted(p.name for p in tmp_path.iterdir())) == '["out"]'
 
 
-def test_plots_without_matplotlib_are_one_line_and_leave_no_report(recording, tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize("command", ["analyze", "allan"])
+def test_without_matplotlib_the_report_comes_without_plots_and_one_note(command, recording, tmp_path, capsys, monkeypatch):
+    """README: on a plain install (no `plots` extra) `analyze DIR` and `allan DIR` give their report, no PNG,
+    and one note saying why, with exit status 0; matplotlib is hidden here as a plain install lacks it."""
     import sys
 
     monkeypatch.setitem(sys.modules, "matplotlib", None)
-    assert main(["analyze", str(recording), "--out", str(tmp_path / "report"), "--max-laps", "1"]) == 2
-    assert capsys.readouterr().err == ("north-finder: error: plots need matplotlib, which a plain install leaves out: "
-                                       "pip install 'north-finder[plots]', or pass --no-plots\n")
-    assert not (tmp_path / "report").exists()
+    extra = ["--max-laps", "1"] if command == "analyze" else []
+    assert main([command, str(recording), "--out", str(tmp_path / "report"), *extra]) == 0
+    err = capsys.readouterr().err
+    assert err == ("north-finder: note: no plots: matplotlib is not installed (a plain install leaves it out; "
+                   "pip install 'north-finder[plots]' adds it)\n")
+    written = sorted(p.name for p in (tmp_path / "report").iterdir()) if (tmp_path / "report").exists() else []
+    assert not [n for n in written if n.endswith(".png")]
+    assert written == (["summary.json"] if command == "analyze" else [])

@@ -25,7 +25,7 @@ from companion.app.bench import format_table, run_bench
 from companion.app.cli_args import OneLineParser, heading_deg, latitude_deg, number, whole_number
 from companion.app.config import MAX_LAPS, load_config
 from companion.app.json_output import json_text
-from companion.app.plots import require_matplotlib
+from companion.app.plots import NO_MATPLOTLIB_NOTE, matplotlib_installed
 from companion.app.progress import ProgressBar
 from companion.app.report import format_result
 from companion.app.rig_factory import open_configured_rig
@@ -605,9 +605,7 @@ def _cmd_analyze(args) -> int:
         write_report,
     )
 
-    if not args.no_plots:
-
-        require_matplotlib()
+    plots = _plots_wanted(args.no_plots)
     accel_model = load_accel_calibration(args.accel_calibration)
     pipeline = PaperPipelineParams()
     rec = summarise_recording(args.directory, accel_model, pipeline, _reading_progress("analyze: reading", args.json))
@@ -618,7 +616,7 @@ def _cmd_analyze(args) -> int:
     carousel = is_carousel(rec)
     summary = analyze_carousel(rec, accel_model, settings) if carousel else analyze(rec, accel_model, settings, pipeline, show_progress=not args.json)
     out = Path(args.out) if args.out else rec.directory / "analysis"
-    files = write_report(summary, out, plots=not args.no_plots and not carousel)
+    files = write_report(summary, out, plots=plots and not carousel)
     if args.json:
         print(json_text(summary))
     else:
@@ -628,10 +626,8 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_allan(args) -> int:
-    if not args.no_plots:
-
-        require_matplotlib()
-    report, files = allan_report(args.source, None if args.no_plots else args.out or "", _reading_progress("allan: reading", args.json))
+    plots = _plots_wanted(args.no_plots)
+    report, files = allan_report(args.source, (args.out or "") if plots else None, _reading_progress("allan: reading", args.json))
     if args.json:
         print(json_text(report))
     else:
@@ -643,6 +639,17 @@ def _cmd_allan(args) -> int:
         for fpath in files:
             print(f"wrote {fpath}")
     return 0
+
+
+def _plots_wanted(no_plots: bool) -> bool:
+    """Whether `analyze` / `allan` draw their plots: not with --no-plots, and not without matplotlib (a plain
+    install), which gives one note on stderr and the rest of the report as usual (exit status unchanged)."""
+    if no_plots:
+        return False
+    if not matplotlib_installed():
+        print(f"north-finder: note: {NO_MATPLOTLIB_NOTE}", file=sys.stderr)
+        return False
+    return True
 
 
 def _reading_progress(label: str, quiet: bool):

@@ -10,9 +10,18 @@ from companion.domain.exceptions import NorthFinderError
 from companion.northfinding.circular import MAX_ERROR_DEG, wrap_180
 
 
+NO_MATPLOTLIB_NOTE = "no plots: matplotlib is not installed (a plain install leaves it out; pip install 'north-finder[plots]' adds it)"
+"""The one line `analyze` and `allan` print (on stderr, exit status unchanged) when they go without plots."""
+
+
+def matplotlib_installed() -> bool:
+    """True when matplotlib can be imported (the `plots` extra); a plain install has none."""
+    return importlib.util.find_spec("matplotlib") is not None
+
+
 def require_matplotlib() -> None:
     """Raise NorthFinderError (exit status 2) unless matplotlib is installed: a plain install has none."""
-    if importlib.util.find_spec("matplotlib") is None:
+    if not matplotlib_installed():
         raise NorthFinderError("plots need matplotlib, which a plain install leaves out: pip install 'north-finder[plots]', or pass --no-plots")
 
 
