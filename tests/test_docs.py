@@ -176,21 +176,44 @@ def test_readme_lists_the_shipped_noise_profiles():
     assert sorted(listed) == shipped
 
 
+def readme_json_keys() -> tuple[set[str], set[str], set[str]]:
+    """README "`replay --json` and `run --json` print one object: ...": (the keys of every estimate, plus
+    `recording`), the keys for `replay`, the keys for `run` (with `truth_heading_deg` of simulations)."""
+    m = found(r"`replay --json` and `run --json` print one object: (.*?), plus `recording` \(its directory\), "
+              r"for `replay` (.*?), for `run` (.*?)\. A failed `run`", "README.md")
+    every, replay, run = (set(re.findall(r"`([a-z_]+)`", g)) for g in m.groups())
+    return every | {"recording"}, replay, run
+
+
 @pytest.mark.parametrize("method", ["kalman", "paper"])
 def test_readme_json_keys_of_replay_are_the_ones_it_prints(method, capsys):
-    """README "`--json` prints one object: ...": the keys before "for `run`" are those of every estimate;
-    replay of the golden (simulated) recording prints those, `truth_heading_deg`, and nothing undocumented."""
+    """replay of the golden (simulated) recording prints exactly the keys README lists for every estimate
+    and for `replay`, and `truth_heading_deg`."""
     import json
 
     from companion.app.cli import main
 
-    m = found(r"`--json` prints one object: (.*?), for `run` (.*?\(key -> what it was\))", "README.md")
-    every, more = (set(re.findall(r"`([a-z_]+)`", g)) for g in m.groups())
+    every, replay, _ = readme_json_keys()
     assert main(["replay", str(ROOT / "tests" / "data" / "golden-recording"), "--json", "--method", method]) == 0
     printed = set(json.loads(capsys.readouterr().out))
-    assert every - printed == set(), "documented for every estimate, not printed"
-    assert printed - every - more == set(), "printed, not documented"
-    assert "truth_heading_deg" in printed
+    assert sorted((every | replay | {"truth_heading_deg"}) - printed) == [], "documented for replay, not printed"
+    assert sorted(printed - every - replay - {"truth_heading_deg"}) == [], "printed by replay, not documented for it"
+
+
+@pytest.mark.slow  # a one-lap run: 30-35 s on the loaded 2-core machine (tests/test_cli.py::test_run_json the same)
+def test_readme_json_keys_of_run_are_the_ones_it_prints(tmp_path, capsys):
+    """A one-lap `run --json` on the simulator prints exactly the keys README lists for every estimate and
+    for `run` (issue 27: `warnings` was listed for every output; `run` has none)."""
+    import json
+
+    from companion.app.cli import main
+
+    every, replay, run = readme_json_keys()
+    assert "warnings" in replay and "warnings" not in every | run
+    assert main(["run", "--laps", "1", "--json", "--out", str(tmp_path / "r")]) == 0
+    printed = set(json.loads(capsys.readouterr().out))
+    assert sorted((every | run) - printed) == [], "documented for run, not printed"
+    assert sorted(printed - every - run) == [], "printed by run, not documented for it"
 
 
 # --- the Earth rate and what follows from it --------------------------------------------------------
