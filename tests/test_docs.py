@@ -50,6 +50,46 @@ def test_the_doctests_of_the_pure_modules_hold(name):
     assert result.failed == 0
 
 
+# --- cited files ------------------------------------------------------------------------------------
+
+_CITED_PATH = re.compile(r"(?<![\w/.-])((?:docs|config|companion|sim|benchmarks|tests|deploy|mavlink_defs|\.ci)/[\w./-]*\w\."
+                         r"(?:md|py|yaml|json|xml|txt|csv))")
+_CITED_PAGE = re.compile(r"(?<![\w/.-])([A-Z][A-Za-z_-]*\.md)\b")
+
+
+def cited_paths() -> list[tuple[str, str]]:
+    """(citing file, path) of every repository path (docs/x.md, companion/.../y.py, config/z.yaml, ...) and
+    every bare page name (README.md, METHOD.md) cited in the pages, the package, the simulator, the
+    configs, the benchmarks and the tests (but this file); a path with a placeholder (NAME) or written by `--out` is
+    not a citation."""
+    sources = [ROOT / "README.md", *(ROOT / "docs").glob("*.md")]
+    for folder, pattern in (("companion", "**/*.py"), ("sim", "**/*.py"), ("config", "**/*.yaml"), ("benchmarks", "*.py"), ("tests", "**/*.py")):
+        sources += sorted((ROOT / folder).glob(pattern))
+    sources.remove(Path(__file__).resolve())  # this file's examples are not citations
+    out = []
+    for source in sources:
+        s = source.read_text(errors="replace")
+        for m in [*_CITED_PATH.finditer(s), *_CITED_PAGE.finditer(s)]:
+            path = m.group(1)
+            if re.search(r"(?:^|/)[A-Z]+\.", path) and not path.endswith(".md") or s[max(0, m.start() - 6):m.start()].endswith("--out "):
+                continue
+            out.append((str(source.relative_to(ROOT)), path))
+    return out
+
+
+def test_the_citations_are_found():
+    cited = {p for _, p in cited_paths()}
+    assert len(cited) > 50 and "docs/method.md" in cited
+
+
+def test_every_cited_file_exists():
+    """A page, docstring or test that cites a file names one in the repository (issue 27 item 5: METHOD.md
+    was cited in `replay --method paper`'s output and three docs, and was not here; docs/method.md is)."""
+    missing = sorted({(src, p) for src, p in cited_paths()
+                      if not (ROOT / p).exists() and not (ROOT / src).parent.joinpath(p).exists()})
+    assert missing == [], "cited, not in the repository: " + "; ".join(f"{src} cites {p}" for src, p in missing)
+
+
 # --- commands ---------------------------------------------------------------------------------------
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
@@ -214,6 +254,39 @@ def test_readme_json_keys_of_run_are_the_ones_it_prints(tmp_path, capsys):
     printed = set(json.loads(capsys.readouterr().out))
     assert sorted((every | run) - printed) == [], "documented for run, not printed"
     assert sorted(printed - every - run) == [], "printed by run, not documented for it"
+
+
+def test_the_wall_time_and_memory_figures_come_with_their_command():
+    """Wall times and RSS are measured ranges on a stated machine with the command (issue 27 items 1, 2):
+    the test checks they are there, not a timing."""
+    found(r"about [\d-]+ s of CPU time: [\d-]+ s of wall time measured on a 2-core x86-64 machine shared with other jobs, "
+          r"peak RSS \d+ MB, `/usr/bin/time -v north-finder run`; the first run after an install also generates the "
+          r"MAVLink dialect, about \d+ s and a \d+ MB peak", "README.md")
+    found(r"service RSS with the simulator in-process \| \d+ MB peak \(`north-finder run`, sim.yaml: [\d.-]+ MB over 3 runs, "
+          r"[\d-]+, `/usr/bin/time -v north-finder run`", "docs/reliability.md")
+    found(r"dialect generation \(once, in a child process\) \| \d+ MB for a moment, about \d+ s \(`XDG_CACHE_HOME=", "docs/reliability.md")
+
+
+@pytest.mark.slow  # the default run (30-80 s on the loaded 2-core machine) and the paper's (about 5 min)
+@pytest.mark.parametrize("config", ["sim.yaml", "sim-paper.yaml"])
+def test_the_shipped_runs_give_the_documented_headings(config, tmp_path, capsys):
+    """docs/benchmarks.md's "now" rows: `run --config config/C` gives the heading and sigma printed there
+    (the simulator is seeded, so they are exact to the printed digits); for sim.yaml also the disk use
+    per hour of docs/reliability.md "Resource use" (samples.csv and telemetry.tlog)."""
+    import json
+
+    from companion.app.cli import main
+
+    m = found(rf"\| {re.escape(config)} (?:\(the default `north-finder run`\) )?\| now \([0-9a-f]+, [\d-]+\) \| \d+ \| [\d-]+ \| "
+              r"([\d.]+) \+- ([\d.]+) \|", "docs/benchmarks.md")
+    assert main(["run", "--config", str(ROOT / "config" / config), "--out", str(tmp_path / "r"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert (f"{d['heading_deg']:.2f}", f"{d['sigma_deg']:.2f}") == m.groups()
+    if config == "sim.yaml":
+        disk = found(r"disk per hour of acquisition \| ([\d.]+) MB/h `samples.csv` .*?, ([\d.]+) MB/h `telemetry.tlog`", "docs/reliability.md")
+        rec = Path(d["recording"])
+        per_h = [(rec / f).stat().st_size / 1e6 / d["service_time_h"] for f in ("samples.csv", "telemetry.tlog")]
+        assert [f"{per_h[0]:.1f}", f"{per_h[1]:.1f}"] == list(disk.groups())
 
 
 # --- the Earth rate and what follows from it --------------------------------------------------------

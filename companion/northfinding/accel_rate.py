@@ -1,7 +1,7 @@
 """Angular rate from the accelerometer, Eq. A2: omega^alpha_n = [(phi_n - phi_{n-1})/dt, (theta_n - theta_{n-1})/dt].
 
 A still platform has no tilt change, so omega^alpha carries no Earth rate: its mean over a dwell
-telescopes to (tilt_end - tilt_start) / dwell (METHOD.md). The first sample has no predecessor; its rate
+telescopes to (tilt_end - tilt_start) / dwell (docs/method.md). The first sample has no predecessor; its rate
 is taken as zero so the output keeps the input's length.
 """
 

@@ -2,7 +2,7 @@
 
 Eq. 4-7 build the quaternion that rotates the normalised corrected acceleration alpha_hat onto the
 level reference alpha_0 = [0, 0, 1]. As printed, m = alpha_hat . alpha_0 (a cosine) and
-r = alpha_hat x alpha_0 (not unit length); we use the geometrically correct form (METHOD.md):
+r = alpha_hat x alpha_0 (not unit length); we use the geometrically correct form (docs/method.md):
 m = arccos(alpha_hat . alpha_0), r = (alpha_hat x alpha_0) / |alpha_hat x alpha_0|.
 
 Eq. 8 as printed: phi_c = atan2(2(q0 q1 + q2 q3), q0^2 - q1^2 - q2^2 + q3^2),

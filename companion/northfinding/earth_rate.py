@@ -1,4 +1,4 @@
-"""Earth rotation rate and its components seen by a gyro (METHOD.md "Frames, signs, units", Eq. 1).
+"""Earth rotation rate and its components seen by a gyro (docs/method.md "Frames, signs, units", Eq. 1).
 
 Frames: NED navigation frame; S-frame x forward, y right, z down. A level gyro whose x axis points at
 heading psi (clockwise from true north) reads omega_x = A cos psi, omega_y = -A sin psi,

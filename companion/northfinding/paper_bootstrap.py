@@ -8,7 +8,7 @@ shape (17, 5000, laps), i.e. in the loop order of Algorithm 1 (a outer, then b, 
 
 Multi-lap trials (Figure 12): 10 000 draws with replacement of k bootstrap laps for k = 1..K; the trial's
 estimate is the circular mean of the k bootstrap-lap azimuths; RMS error against the truth or a
-reference heading. CAUTION (METHOD.md): every bootstrap lap is a median over all laps, so k bootstrap
+reference heading. CAUTION (docs/method.md): every bootstrap lap is a median over all laps, so k bootstrap
 laps carry the information of the whole data set, not of k laps. This measures resampling spread.
 """
 

@@ -16,7 +16,7 @@ Sigma: three parts in quadrature (sigma_parts_deg), none of which the others con
   scatter to measure and the paper's pipeline has no within-lap noise model (its Eq. 10 values carry no
   error), so the method gives no heading rather than one without an uncertainty (MethodInputError).
 - Fit bias: Eq. 2 fixes the amplitude at A = Omega cos L, while Eq. 12 with a = [0.6, 0.4, 0, 0] gives
-  the fused signal the amplitude a0 A (omega^ar carries no Earth rate, METHOD.md "Caution (fit)"), so
+  the fused signal the amplitude a0 A (omega^ar carries no Earth rate, docs/method.md "Caution (fit)"), so
   the 9-point second half's phase, and the lap azimuth, are off by up to +-2.15 deg depending on the
   heading (more with missing positions). That error is the paper's pipeline, not noise; it is known
   given the heading and the positions used, so it is computed (the same Eq. 12 weights and Eq. 2
@@ -142,7 +142,7 @@ def estimate_paper(
         sigma = parts["total"]
         notes.append(
             f"sigma {sigma:.3g} deg = lap scatter {parts['lap_scatter']:.3g}, Eq. 2 fit bias at this heading "
-            f"{parts['fit_bias']:+.3g} (fixed amplitude A against the fused a0 A: METHOD.md 'Caution (fit)'), "
+            f"{parts['fit_bias']:+.3g} (fixed amplitude A against the fused a0 A: docs/method.md 'Caution (fit)'), "
             f"resolution {parts['resolution']:g} deg, in quadrature"
         )
     else:
@@ -188,7 +188,7 @@ def fit_bias_at_estimate_deg(estimate_deg: float, used, amplitude: float, params
 def fit_bias_deg(heading_deg: float, used, amplitude: float, params: PaperPipelineParams) -> float:
     """The error (deg, signed) the Eq. 12 weights and the fixed-amplitude Eq. 2 half-lap fits make on
     noise-free data at heading_deg with the positions `used` (17 booleans): omega_x^c = A cos(psi + H),
-    omega_y^c = -A sin(psi + H), omega^ar = 0 (a still platform), fused by Eq. 12 (METHOD.md "Caution (fit)")."""
+    omega_y^c = -A sin(psi + H), omega^ar = 0 (a still platform), fused by Eq. 12 (docs/method.md "Caution (fit)")."""
     psi = np.radians(np.arange(POSITIONS_PER_LAP) * YAW_STEP_DEG + heading_deg)
     w = params.fusion_weights
     fused = np.where(np.asarray(used, dtype=bool), amplitude * (w[0] * np.cos(psi) - w[2] * np.sin(psi)), np.nan)

@@ -1,4 +1,4 @@
-"""The journal of the run in progress (format: companion/recording/journal.py): the first entry at the
+"""The journal of the run in progress (format: companion/storage/recording/journal.py): the first entry at the
 first dwell, then written at every dwell start, before the first move after a dwell (`moving`), after
 every position, and when the run ends (done, failed, stopped)."""
 

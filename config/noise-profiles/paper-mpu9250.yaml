@@ -1,4 +1,4 @@
-# The Allan figures printed in Hayashi & Terada 2026, Appendix A.2 (METHOD.md "Hardware"), for the
+# The Allan figures printed in Hayashi & Terada 2026, Appendix A.2 (docs/method.md "Hardware"), for the
 # MPU9250 gyro and ADXL355 accelerometer of the paper's turntable.
 # "Random walk" figures are read as the Allan deviation at tau = 1 s, i.e. the white-noise density N.
 # Bias instability = the Allan floor. Rate random walk K from the printed drift onset tau_d:

@@ -42,7 +42,7 @@ def test_ideal_gyro_only_recovers_the_truth(tmp_path, heading):
 
 @pytest.mark.parametrize("heading", [101.25, 33.0, 230.0])
 def test_ideal_paper_weights_show_exactly_the_predicted_fit_bias(tmp_path, heading):
-    """METHOD.md 'Caution (fit)': the fused amplitude is 0.6 A, which biases the 9-point half-lap fit."""
+    """docs/method.md 'Caution (fit)': the fused amplitude is 0.6 A, which biases the 9-point half-lap fit."""
     rec = _record(tmp_path, heading)
     res = estimate_paper(summarise_dwells(rec.dwells(), load_accel_calibration(), PaperPipelineParams()), LAT, load_accel_calibration())
     truth = rec.meta.truth_heading_deg

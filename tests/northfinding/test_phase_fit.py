@@ -29,7 +29,7 @@ def test_half_lap_fits_recover_any_heading(heading):
 
 
 def test_amplitude_mismatch_biases_the_9_point_half_only():
-    """METHOD.md 'Caution (fit)': with the fused amplitude ~0.6 A the 8-point half stays unbiased."""
+    """docs/method.md 'Caution (fit)': with the fused amplitude ~0.6 A the 8-point half stays unbiased."""
     worst = 0.0
     for heading in np.arange(0.0, 360.0, 5.0):
         rate = 0.6 * A * np.cos(np.radians(YAW + heading))
