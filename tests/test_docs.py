@@ -289,6 +289,41 @@ def test_the_shipped_runs_give_the_documented_headings(config, tmp_path, capsys)
         assert [f"{per_h[0]:.1f}", f"{per_h[1]:.1f}"] == list(disk.groups())
 
 
+def _readme_paper_method_sentence() -> re.Match:
+    return found(r"on `paper-mpu9250` \(the noise the paper printed\) errors of ([+-]\d+), ([+-]\d+) and ([+-]\d+) deg .*? "
+                 r"Our `kalman` method on the same recordings: errors ([+-][\d.]+), .*?RMS (\d+) and (\d+) deg for the paper's method\)",
+                 "README.md")
+
+
+def test_readme_paper_method_rms_is_the_evaluations():
+    """README "A word on the paper's accuracy claim": its Monte-Carlo RMS figures are docs/evaluation.md's."""
+    m = _readme_paper_method_sentence()
+    rms = dict(re.findall(r"^\| ([a-z0-9-]+) \(N = [\d.]+\) \| [\d.]+ \| [\d.]+ \| ([\d.]+) \|", text("docs/evaluation.md"), re.M))
+    assert (m.group(5), m.group(6)) == (f"{float(rms['paper-mpu9250']):.0f}", f"{float(rms['datasheet-mpu9250']):.0f}")
+
+
+@pytest.mark.slow  # a 17-lap simulation and two replays: about 60 s on the loaded 2-core machine
+def test_readme_paper_method_on_an_mpu9250_seed_1(tmp_path, capsys):
+    """README: seed 1 of `simulate --profile paper-mpu9250 --laps 17 --heading 101.25` gives the first error
+    listed for `replay --method paper` (-174 deg) and for `kalman`."""
+    import json
+
+    from companion.app.cli import main
+
+    m = _readme_paper_method_sentence()
+    rec = tmp_path / "rec"
+    assert main(["simulate", "--profile", "paper-mpu9250", "--laps", "17", "--heading", "101.25", "--seed", "1", "--out", str(rec)]) == 0
+    capsys.readouterr()
+    errors = []
+    for method in ("paper", "kalman"):
+        assert main(["replay", str(rec), "--method", method, "--json"]) == 0
+        d = json.loads(capsys.readouterr().out)
+        assert d["quality"] == "ok"
+        errors.append((d["heading_deg"] - d["truth_heading_deg"] + 180.0) % 360.0 - 180.0)
+    assert f"{errors[0]:+.0f}" == m.group(1)
+    assert f"{errors[1]:+.0f}" == f"{float(m.group(4)):+.0f}"
+
+
 # --- the Earth rate and what follows from it --------------------------------------------------------
 
 def test_architecture_earth_rate_figures():
