@@ -22,7 +22,8 @@ from sim.scenario import MAX_SAMPLE_RATE_HZ, MAX_SAMPLES_PER_POSITION
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-DOCTEST_MODULES = ["companion.northfinding.earth_rate", "companion.northfinding.circular", "companion.domain.units"]
+DOCTEST_MODULES = ["companion.northfinding.earth_rate", "companion.northfinding.circular", "companion.domain.units",
+                   "companion.northfinding.allan_model"]
 
 
 def text(name: str) -> str:

@@ -8,7 +8,9 @@ entry per axis gx, gy, gz (unit deg/s) and ax, ay, az (unit m/s^2), each with `w
 (unit*sqrt(s), the angle or velocity random walk) and `white_noise_tau_s` (where read),
 `bias_instability` (the Allan floor, unit), `bias_instability_ieee` (floor / 0.664),
 `bias_instability_tau_s` (where the floor is, the paper's "drift from"), `rate_random_walk`
-(unit/sqrt(s) or null) and `rate_random_walk_tau_s`, `unit`, and the curve `tau_s` / `adev`.
+(unit/sqrt(s) or null: fitted with the floor and white noise taken out), its 1-sigma
+`rate_random_walk_sigma` and `rate_random_walk_tau_s` (the longest tau fitted), `unit`, and the curve
+`tau_s` / `adev`.
 """
 
 from pathlib import Path

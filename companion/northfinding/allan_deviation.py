@@ -15,13 +15,19 @@ Figures read off the curve:
   >= 1 s where the curve still falls (the paper's "random walk", read at tau = 1 s);
 - bias instability: the floor, min sigma(tau), and the tau where it is read (the paper's "drift from");
   IEEE Std 952's B is this floor / 0.664 (also given);
-- rate random walk K: the +1/2 slope line, K = sigma(tau) sqrt(3 / tau) at the longest tau, when the
-  curve rises after its floor (None otherwise).
+- rate random walk K: the +1/2 slope line, when the curve rises after its floor (None otherwise): the
+  weighted least-squares fit of AVAR = N^2 / tau + floor^2 + K^2 tau / 3 over tau >= 1 s
+  (`allan_model.fit_allan_model`, weights from the number of clusters at each tau), with its 1-sigma.
+  Until issue 27 K was sigma(tau) sqrt(3 / tau) at the longest tau, which counts the floor still there
+  as random walk (1.26-1.4x too high on 2.78 h of real ADIS16405 data); None also when the fit resolves
+  no random walk.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from companion.northfinding.allan_model import fit_allan_model
 
 IEEE_FLOOR_FACTOR = 0.664
 _MIN_AVERAGES = 8
@@ -36,7 +42,8 @@ class AllanCurve:
 
 @dataclass(frozen=True)
 class AllanFigures:
-    """Noise figures of one axis; units: `unit` for rates (deg/s or m/s^2), unit*sqrt(s) for N, unit/sqrt(s) for K."""
+    """Noise figures of one axis; units: `unit` for rates (deg/s or m/s^2), unit*sqrt(s) for N, unit/sqrt(s) for K
+    and its 1-sigma; rate_random_walk_tau_s the longest tau of the fit that gave K."""
 
     white_noise: float
     white_noise_tau_s: float
@@ -45,6 +52,7 @@ class AllanFigures:
     bias_instability_tau_s: float
     rate_random_walk: float | None
     rate_random_walk_tau_s: float | None
+    rate_random_walk_sigma: float | None = None
 
 
 @dataclass(frozen=True)
@@ -122,10 +130,10 @@ def allan_figures(curve: AllanCurve) -> AllanFigures:
     at_1 = np.flatnonzero(t >= 1.0 - 1e-9)
     j = int(at_1[0]) if at_1.size and at_1[0] <= i_min else 0
     white = float(ad[j] * np.sqrt(t[j]))
-    rrw, rrw_tau = None, None
-    if i_min < t.size - 1:
-        rrw = float(ad[-1] * np.sqrt(3.0 / t[-1]))
-        rrw_tau = float(t[-1])
+    rrw, rrw_tau, rrw_sigma = None, None, None
+    fit = fit_allan_model(t, ad, curve.n_terms) if i_min < t.size - 1 else None
+    if fit is not None and fit.rate_random_walk > 0:
+        rrw, rrw_tau, rrw_sigma = fit.rate_random_walk, fit.tau_hi_s, fit.rate_random_walk_sigma
     return AllanFigures(
         white_noise=white,
         white_noise_tau_s=float(t[j]),
@@ -134,4 +142,5 @@ def allan_figures(curve: AllanCurve) -> AllanFigures:
         bias_instability_tau_s=float(t[i_min]),
         rate_random_walk=rrw,
         rate_random_walk_tau_s=rrw_tau,
+        rate_random_walk_sigma=rrw_sigma,
     )

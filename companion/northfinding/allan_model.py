@@ -68,3 +68,84 @@ def flat_floor_sum(floor: float, rate_random_walk: float) -> GaussMarkovSum:
     sigma = floor_weights(floor, rate_random_walk, tau_c)
     keep = sigma > 0
     return GaussMarkovSum(tuple(tau_c[keep].tolist()), tuple(sigma[keep].tolist()))
+
+
+LN2_2_OVER_PI = 2.0 * np.log(2.0) / np.pi
+"""The flat Allan variance of flicker bias instability B: AVAR = B^2 (2 ln 2 / pi) (IEEE Std 952), adev 0.664 B."""
+
+
+@dataclass(frozen=True)
+class AllanModelFit:
+    """The standard model fitted to an Allan curve: AVAR(tau) = N^2 / tau + floor^2 + K^2 tau / 3, where
+    floor = B sqrt(2 ln 2 / pi) is the flat Allan deviation of bias instability B. Units: `unit` the
+    sensor's rate unit; N in unit*sqrt(s), floor and B in unit, K in unit/sqrt(s); *_sigma their 1-sigma
+    from the fit (K's by the delta method; inf when the fit puts K at 0); tau_lo_s..tau_hi_s the taus fitted."""
+
+    white: float
+    floor: float
+    rate_random_walk: float
+    rate_random_walk_sigma: float
+    tau_lo_s: float
+    tau_hi_s: float
+
+    @property
+    def bias_instability_ieee(self) -> float:
+        return float(self.floor / np.sqrt(LN2_2_OVER_PI))
+
+
+def allan_variance_model(tau_s, white: float, floor: float, rate_random_walk: float) -> np.ndarray:
+    """N^2 / tau + floor^2 + K^2 tau / 3 at averaging times tau_s.
+
+    >>> [round(float(v), 6) for v in allan_variance_model([1.0, 3.0], 0.1, 0.01, 0.01)]
+    [0.010133, 0.003533]
+    """
+    tau = np.asarray(tau_s, dtype=float)
+    return white**2 / tau + floor**2 + rate_random_walk**2 * tau / 3.0
+
+
+def fit_allan_model(tau_s, adev, n_terms, tau_lo_s: float = TAU_LO_S, iterations: int = 4) -> AllanModelFit | None:
+    """N, floor and K by weighted non-negative least squares of the Allan variance on the three terms,
+    over the taus >= tau_lo_s; None with fewer than 3 such taus.
+
+    Each tau's Allan variance has a relative s.d. of about sqrt(2 / clusters), clusters = n_terms / m
+    the number of independent tau-long clusters (m = tau / tau_s[0], the curve's first tau being one
+    sample), so the long taus, read from a few clusters, weigh little; the weights use the model's own
+    variance, refitted `iterations` times from the measured one; the covariance is scaled up by the
+    reduced chi-square when the residuals exceed those weights (the taus' errors are correlated). The
+    curve's first tau must be one sample (as `AllanSums.curve` gives it). Reading K at the longest tau alone
+    (K = adev sqrt(3 / tau)) counts the floor and the white noise there as random walk: too high by
+    sqrt(1 + floor^2 / (K^2 tau / 3)) near the drift onset (issue 27 item 11); the fit takes them out.
+    """
+    tau = np.asarray(tau_s, dtype=float)
+    avar = np.asarray(adev, dtype=float) ** 2
+    m = tau / tau[0]
+    clusters = np.maximum(np.asarray(n_terms, dtype=float) / m, 1.0)
+    keep = tau >= tau_lo_s - 1e-9
+    if int(np.count_nonzero(keep)) < 3:
+        return None
+    tau, avar, clusters = tau[keep], avar[keep], clusters[keep]
+    design = np.column_stack([1.0 / tau, np.ones_like(tau), tau / 3.0])
+    model = avar
+    coef = np.zeros(3)
+    for _ in range(max(1, iterations)):
+        sd = np.maximum(model, np.max(avar) * 1e-12) * np.sqrt(2.0 / clusters)
+        weighted = design / sd[:, None]
+        scale = np.linalg.norm(weighted, axis=0)  # columns of like size: 1/tau and tau span decades
+        coef = nnls(weighted / scale, avar / sd)[0] / scale
+        model = design @ coef
+    sd = np.maximum(model, np.max(avar) * 1e-12) * np.sqrt(2.0 / clusters)
+    weighted = design / sd[:, None]
+    free = coef > 0
+    cov = np.full((3, 3), np.inf)
+    dof = tau.size - int(np.count_nonzero(free))
+    # the octave taus share their samples, so their errors are correlated and the weighted fit's own
+    # covariance is too small: it is scaled by the reduced chi-square of the residuals when that exceeds 1
+    chi2 = float(np.sum(((avar - model) / sd) ** 2)) / dof if dof > 0 else 1.0
+    if np.any(free):
+        sub = np.linalg.pinv(weighted[:, free].T @ weighted[:, free]) * max(1.0, chi2)
+        idx = np.flatnonzero(free)
+        cov[np.ix_(idx, idx)] = sub
+    k = float(np.sqrt(coef[2]))
+    k_sigma = float(np.sqrt(cov[2, 2]) / (2.0 * k)) if k > 0 and np.isfinite(cov[2, 2]) else float("inf")
+    return AllanModelFit(white=float(np.sqrt(coef[0])), floor=float(np.sqrt(coef[1])), rate_random_walk=k,
+                         rate_random_walk_sigma=k_sigma, tau_lo_s=float(tau[0]), tau_hi_s=float(tau[-1]))

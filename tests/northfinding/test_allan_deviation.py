@@ -72,3 +72,54 @@ def test_dwell_by_dwell_sums_equal_allantools_pooled(rate_hz, lengths):
     np.testing.assert_allclose(c.tau_s, tau, rtol=1e-12)
     np.testing.assert_allclose(c.adev, adev, rtol=1e-9)
     np.testing.assert_array_equal(c.n_terms, n)
+
+
+def _white_floor_and_random_walk(white, floor, rrw, n, rate_hz, seed):
+    """White noise N, a flat Allan floor (a Gauss-Markov sum, flat from 1 s to 1e5 s) and an independent
+    rate random walk K: the Allan variance is N^2 / tau + floor^2 + K^2 tau / 3, the model the fit assumes."""
+    from sim.sensor_noise import SensorNoise
+
+    rng = np.random.default_rng(seed)
+    x = SensorNoise([white], [floor], [0.0], 0.0, rng).sample(0.0, n, 1.0 / rate_hz)[:, 0]
+    return x + np.cumsum(rng.normal(0.0, rrw / np.sqrt(rate_hz), n))
+
+
+def test_rate_random_walk_is_fitted_with_the_floor_taken_out():
+    """Issue 27 item 11: 6 h at 10 Hz of N = 0.01 deg/s/sqrt(Hz), floor 2e-3 deg/s, K = 1e-4 deg/s/sqrt(s)
+    (drift onset 3 floor^2 / K^2 = 1200 s, the curve ends at 1638 s): over 8 seeds the fitted K is
+    within 3 of its own sigmas of the truth (or unresolved: None), its mean within 15 % of K, N and the
+    floor within 3 %; the old reading at the longest tau, sigma sqrt(3 / tau), is about 1.3x too high."""
+    from companion.northfinding.allan_model import fit_allan_model
+
+    white, floor, rrw, rate = 0.01, 2e-3, 1e-4, 10.0
+    fitted, old, whites, floors = [], [], [], []
+    for seed in range(8):
+        c = pooled_allan([_white_floor_and_random_walk(white, floor, rrw, 6 * 3600 * 10, rate, seed)], rate)
+        f = allan_figures(c)
+        fit = fit_allan_model(c.tau_s, c.adev, c.n_terms)
+        assert fit is not None and fit.tau_lo_s == 1.0 and fit.tau_hi_s == pytest.approx(1638.4)
+        whites.append(fit.white)
+        floors.append(fit.floor)
+        old.append(float(c.adev[-1] * np.sqrt(3.0 / c.tau_s[-1])))
+        if f.rate_random_walk is None:
+            fitted.append(0.0)
+            continue
+        assert f.rate_random_walk == fit.rate_random_walk and f.rate_random_walk_sigma == fit.rate_random_walk_sigma
+        assert abs(f.rate_random_walk - rrw) < 3.0 * f.rate_random_walk_sigma, f"seed {seed}"
+        fitted.append(f.rate_random_walk)
+    assert np.mean(fitted) == pytest.approx(rrw, rel=0.15)
+    assert np.mean(old) / rrw > 1.25
+    assert np.mean(whites) == pytest.approx(white, rel=0.03) and np.mean(floors) == pytest.approx(floor, rel=0.03)
+
+
+def test_the_allan_model_fit_recovers_exact_model_curves():
+    """On a noise-free model curve the fit returns the model's N, floor and K (to 1e-6) and a finite sigma."""
+    from companion.northfinding.allan_model import allan_variance_model, fit_allan_model
+
+    tau = 2.0 ** np.arange(0, 14) / 10.0
+    terms = 216000 + 1 - 2 * tau * 10.0
+    fit = fit_allan_model(tau, np.sqrt(allan_variance_model(tau, 0.01, 2e-3, 1e-4)), terms)
+    assert fit is not None
+    assert (fit.white, fit.floor, fit.rate_random_walk) == pytest.approx((0.01, 2e-3, 1e-4), rel=1e-6)
+    assert 0.0 < fit.rate_random_walk_sigma < 1e-4 and fit.bias_instability_ieee == pytest.approx(2e-3 / 0.664, rel=2e-3)
+    assert fit_allan_model(tau[:3], np.ones(3), terms[:3]) is None  # no tau >= 1 s: nothing to fit
