@@ -91,6 +91,21 @@ def test_every_cited_file_exists():
     assert missing == [], "cited, not in the repository: " + "; ".join(f"{src} cites {p}" for src, p in missing)
 
 
+def test_every_cited_test_exists():
+    """A page that cites a test as `tests/x.py::test_name` (also `tests/x.py::a`, `::b` in a row) names a
+    test that is defined in that file: a renamed test fails here, not in a reader's search."""
+    cited, missing = 0, []
+    for page in PAGES:
+        for m in re.finditer(r"(tests/[\w/]+\.py)((?:(?:`?,\s*`)?::\w+(?:\[[^\]]*\])?)+)", page.read_text()):
+            body = (ROOT / m.group(1)).read_text() if (ROOT / m.group(1)).exists() else ""
+            for name in re.findall(r"::(\w+)", m.group(2)):
+                cited += 1
+                if not re.search(rf"def {name}\b", body):
+                    missing.append(f"{page.name}: {m.group(1)}::{name}")
+    assert cited > 30
+    assert missing == []
+
+
 # --- commands ---------------------------------------------------------------------------------------
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
