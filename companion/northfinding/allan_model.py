@@ -105,7 +105,7 @@ def allan_variance_model(tau_s, white: float, floor: float, rate_random_walk: fl
 
 def fit_allan_model(tau_s, adev, n_terms, tau_lo_s: float = TAU_LO_S, iterations: int = 4) -> AllanModelFit | None:
     """N, floor and K by weighted non-negative least squares of the Allan variance on the three terms,
-    over the taus >= tau_lo_s; None with fewer than 3 such taus.
+    over the taus >= tau_lo_s; None with fewer than 3 such taus or a zero or non-finite variance among them.
 
     Each tau's Allan variance has a relative s.d. of about sqrt(2 / clusters), clusters = n_terms / m
     the number of independent tau-long clusters (m = tau / tau_s[0], the curve's first tau being one
@@ -121,8 +121,8 @@ def fit_allan_model(tau_s, adev, n_terms, tau_lo_s: float = TAU_LO_S, iterations
     m = tau / tau[0]
     clusters = np.maximum(np.asarray(n_terms, dtype=float) / m, 1.0)
     keep = tau >= tau_lo_s - 1e-9
-    if int(np.count_nonzero(keep)) < 3:
-        return None
+    if int(np.count_nonzero(keep)) < 3 or not np.all(np.isfinite(avar[keep])) or float(np.min(avar[keep])) <= 0.0:
+        return None  # too short, or a curve with a zero (a constant signal): no noise to fit
     tau, avar, clusters = tau[keep], avar[keep], clusters[keep]
     design = np.column_stack([1.0 / tau, np.ones_like(tau), tau / 3.0])
     model = avar

@@ -123,3 +123,14 @@ def test_the_allan_model_fit_recovers_exact_model_curves():
     assert (fit.white, fit.floor, fit.rate_random_walk) == pytest.approx((0.01, 2e-3, 1e-4), rel=1e-6)
     assert 0.0 < fit.rate_random_walk_sigma < 1e-4 and fit.bias_instability_ieee == pytest.approx(2e-3 / 0.664, rel=2e-3)
     assert fit_allan_model(tau[:3], np.ones(3), terms[:3]) is None  # no tau >= 1 s: nothing to fit
+
+
+@pytest.mark.parametrize("value", [0.0, 3.0])
+def test_a_constant_signal_has_no_rate_random_walk_and_no_warning(value):
+    """A stuck sensor's curve is zero: the fit has nothing to fit, says None, and numpy warns of nothing."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        f = allan_figures(pooled_allan([np.full(5000, value)], 10.0))
+    assert f.rate_random_walk is None and f.rate_random_walk_sigma is None and f.white_noise == 0.0
