@@ -275,9 +275,10 @@ def test_readme_json_keys_of_run_are_the_ones_it_prints(tmp_path, capsys):
 def test_the_wall_time_and_memory_figures_come_with_their_command():
     """Wall times and RSS are measured ranges on a stated machine with the command (issue 27 items 1, 2):
     the test checks they are there, not a timing."""
-    found(r"about [\d-]+ s of CPU time: [\d-]+ s of wall time measured on a 2-core x86-64 machine shared with other jobs, "
-          r"peak RSS \d+ MB, `/usr/bin/time -v north-finder run`; the first run after an install also generates the "
-          r"MAVLink dialect, about \d+ s and a \d+ MB peak", "README.md")
+    found(r"measured with `/usr/bin/time -v north-finder run` on a 2-core x86-64 machine shared with other jobs: "
+          r"[\d-]+ s of CPU time and [\d-]+ s of wall time, peak RSS \d+ MB, in a checkout; in a fresh venv after "
+          r"`pip install .`, at a load of [\d-]+, \d+ s of CPU and [\d.]+ min, and the very first run, which also "
+          r"generates the MAVLink dialect once, \d+ s of CPU, [\d.]+ min and a \d+ MB peak", "README.md")
     found(r"service RSS with the simulator in-process \| \d+ MB peak \(`north-finder run`, sim.yaml: [\d.-]+ MB over 3 runs, "
           r"[\d-]+, `/usr/bin/time -v north-finder run`", "docs/reliability.md")
     found(r"dialect generation \(once, in a child process\) \| \d+ MB for a moment, about \d+ s \(`XDG_CACHE_HOME=", "docs/reliability.md")
