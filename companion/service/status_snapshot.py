@@ -23,6 +23,11 @@ HISTORY_POINTS = 500
 RUNS_LISTED = 8
 
 
+def laps_text(n: int) -> str:
+    """"1 lap", "3 laps"."""
+    return f"{n} lap" if n == 1 else f"{n} laps"
+
+
 def _num(x) -> float | None:
     """A finite float, else None (the snapshot is strict JSON)."""
     if x is None:
@@ -120,7 +125,7 @@ class StatusSnapshots:
         total = run.laps * run.schedule.positions_per_lap
         expected, basis = p.expected_s, p.expected_basis
         if expected is None and dwells > 0:
-            expected, basis = elapsed * total / dwells, f"the lap limit ({run.laps} laps) at the present pace"
+            expected, basis = elapsed * total / dwells, f"the lap limit ({laps_text(run.laps)}) at the present pace"
         remaining = None if expected is None else max(0.0, expected - elapsed)
         st = self.s.status
         return {"percent": int(st.progress), "laps_done": st.laps_done, "laps_max": run.laps, "dwells": dwells,
@@ -134,7 +139,7 @@ class StatusSnapshots:
         d = run.stop.last if run is not None and run.stop is not None else None
         if d is not None:
             return {"heading_deg": _num(d.heading_deg), "sigma_deg": _num(d.sigma_deg), "quality": d.quality,
-                    "reasons": list(d.quality_reasons), "of": f"the run so far ({d.laps_done} laps)"}
+                    "reasons": list(d.quality_reasons), "of": f"the run so far ({laps_text(d.laps_done)})"}
         if run is None and self.s.outcomes:
             o = self.s.outcomes[-1]
             r = o.result
@@ -179,11 +184,26 @@ class StatusSnapshots:
                 "sigma_deg": _num(inj.sigma_deg(now)) if carried is not None else None,
                 "enabled": bool(s.params.inject), "confirming": inj.confirm is not None,
                 "accepted": None if last is None else last.accepted, "detail": "" if last is None else last.acceptance_detail,
+                "run": None if last is None or last.recording is None else Path(last.recording).name,
                 "ekf_error_deg": _num(inj.ekf_error_deg()), "lost_reason": inj.lost_reason}
 
     def _runs_list(self) -> list[dict]:
-        """The newest RUNS_LISTED runs under the recordings directory (their journals), with this session's
-        results; read again only when a run starts or ends or the state changes."""
+        """The newest RUNS_LISTED runs under the recordings directory (their journals, read again only when a
+        run starts or ends or the state changes), with this session's results as they are now (whether the
+        autopilot took a heading is learnt after the run ended: the same value as the injection's)."""
+        s = self.s
+        results = {str(o.recording): o for o in s.outcomes if o.recording is not None}
+        rows = []
+        for row in self._journal_rows():
+            o = results.get(row["dir"])
+            row = {k: v for k, v in row.items() if k != "dir"}
+            if o is not None:
+                row.update(ok=o.ok, heading_deg=_num(o.heading_deg), sigma_deg=_num(o.sigma_deg), accepted=o.accepted,
+                           quality=getattr(o.result, "quality", None), outcome=o.reason)
+            rows.append(row)
+        return rows
+
+    def _journal_rows(self) -> list[dict]:
         s = self.s
         run = s.current_run
         st = s.status
@@ -191,22 +211,17 @@ class StatusSnapshots:
         if key == self._runs_key:
             return self._runs
         self._runs_key = key
-        results = {str(o.recording): o for o in s.outcomes if o.recording is not None}
         root = Path(s.recordings_dir)
         dirs = sorted((d for d in root.glob("run-*") if (d / JOURNAL_FILE).is_file()), key=lambda d: d.name, reverse=True) if root.is_dir() else []
         runs = []
         for d in dirs[:RUNS_LISTED]:
-            row: dict[str, Any] = {"name": d.name}
+            row: dict[str, Any] = {"name": d.name, "dir": str(d)}
             try:
                 e = read_journal(d)
                 row.update(state=e.state, reason=e.reason, method=e.method, source=e.source, positions=e.positions_done,
                            updated_wall_s=_num(e.updated_wall_s))
             except RecordingFormatError as exc:
                 row.update(state="unreadable", reason=str(exc))
-            o = results.get(str(d))
-            if o is not None:
-                row.update(ok=o.ok, heading_deg=_num(o.heading_deg), sigma_deg=_num(o.sigma_deg), accepted=o.accepted,
-                           quality=getattr(o.result, "quality", None), outcome=o.reason)
             runs.append(row)
         self._runs = runs
         return runs
@@ -224,6 +239,7 @@ class StatusSnapshots:
             "state": str(st.state),
             "running": bool(st.running),
             "start_refusal": refusal,
+            "auto_align": bool(s.params.auto_align),
             "stage": {"known": bool(s.stage.known), "reason": s.stage.refusal() if not s.stage.known else "",
                       "has_switch": bool(s.has_switch)},
             "progress": self._progress(now),

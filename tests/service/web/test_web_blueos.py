@@ -96,7 +96,7 @@ def test_the_page_works_under_blueos_relative_path(tmp_path):
         script = while_serving(b, lambda: request(b, "GET", "/static/app.js"))[1]["text"]
         refs = _Refs()
         refs.feed(page)
-        urls = refs.urls + re.findall(r'(?:EventSource|send)\("([^"]+)"', script)
+        urls = refs.urls + re.findall(r'(?:fetch|send)\("([^"]+)"', script)
         assert {"static/app.js", "static/style.css", "static/icon.svg", "api/events", "api/start", "api/cancel"} <= set(urls)
         base = "http://blueos.local/extensionv2/northfinder/"
         for url in urls:

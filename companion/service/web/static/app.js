@@ -1,11 +1,23 @@
-// north-finder status page: follows the service's snapshots (server-sent events at api/events) and sends
-// start / cancel (api/start, api/cancel) with the control token in an Authorization header. Every URL is
-// relative, so the page works at / and behind BlueOS's proxy. No library: the two plots are drawn here.
+// north-finder status page: follows the service's snapshots (server-sent events at api/events, read with
+// fetch so that a token holder can present the control token and so that any error, HTTP 503 included, is
+// retried here with back-off; EventSource gives up after an HTTP error) and sends start / cancel (api/start,
+// api/cancel) with the control token in an Authorization header. Every URL is relative, so the page works at
+// / and behind BlueOS's proxy. No library: the two plots are drawn here.
+//
+// The page never shows an old figure as if it were live: STALE_AFTER_MS after the last snapshot (or at once
+// when the stream is lost) every live figure is marked stale and the banner says that the service is not
+// answering and since when (the wall clock of the last snapshot received) the autopilot's yaw may be unaided.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
 const COLORS = { x: "#4ea1ff", y: "#f0883e", grid: "#2a3744", axis: "#8b9bab", text: "#e6edf3", target: "#3fb950", band: "rgba(78,161,255,0.18)" };
+const STALE_AFTER_MS = 3000;   // no snapshot for this long: the figures are stale (the service publishes 4 per second)
+const SILENT_AFTER_MS = 6000;  // no byte at all for this long (keepalives come every 2 s): the stream is dead, reconnect
+const RETRY_MIN_MS = 500, RETRY_MAX_MS = 4000;
 let last = null;
+let lastUpdateMs = null;       // Date.now() when the last snapshot arrived
+let reply = null;              // the last start / cancel answer and the state it was given in
+const link = { up: false, why: "connecting", retryAt: null, retryMs: RETRY_MIN_MS, ctl: null, gen: 0, lastByteMs: 0, tokenRefused: "" };
 
 function num(x, digits) { return x === null || x === undefined ? "-" : Number(x).toFixed(digits); }
 function duration(s) {
@@ -16,9 +28,14 @@ function duration(s) {
 }
 function text(id, value) { $(id).textContent = value; }
 function yesNo(v) { return v === null || v === undefined ? "unknown" : v ? "yes" : "no"; }
+function plural(n, one, many) { return `${n} ${n === 1 ? one : many}`; }
+function clock(ms) { return new Date(ms).toLocaleTimeString("en-GB", { hour12: false }); }
+// whether the autopilot took the heading: one text for the heading card and the run's row
+function tookIt(inj, accepted) { return inj.confirming ? "checking..." : yesNo(accepted); }
 
 const HINTS = {
-  idle: "waiting: starts when disarmed and still (automatic alignment) or on a start command",
+  idle: "waiting for a start command (automatic alignment is off)",
+  idle_auto: "waiting: starts by itself when disarmed and still (automatic alignment), or on a start command",
   leveling: "leveling the turntable",
   acquiring: "measuring: do not arm or move the vehicle",
   paused: "paused: waiting for the vehicle to be disarmed, still and heard",
@@ -30,6 +47,7 @@ const HINTS = {
 
 function render(s) {
   last = s;
+  if (s.version) text("version", `v${s.version}`);
   if (s.snapshot_error) {
     text("state-hint", `the status page could not read the service: ${s.snapshot_error}`);
     return;
@@ -38,7 +56,8 @@ function render(s) {
   const st = $("state");
   st.textContent = (s.state || "-").replace("_", " ");
   st.className = `state ${s.state}`;
-  text("state-hint", (s.stage && !s.stage.known && s.stage.reason) ? `${HINTS[s.state] || ""} (${s.stage.reason})` : HINTS[s.state] || "");
+  const hint = HINTS[s.state === "idle" && s.auto_align ? "idle_auto" : s.state] || "";
+  text("state-hint", (s.stage && !s.stage.known && s.stage.reason) ? `${hint} (${s.stage.reason})` : hint);
   renderProgress(s.progress);
   renderEstimate(s.estimate);
   const l = s.link || {};
@@ -51,11 +70,11 @@ function render(s) {
   const inj = s.injection || {};
   text("inj", inj.heading_deg === null || inj.heading_deg === undefined ? (inj.lost_reason ? `none (${inj.lost_reason})` : "none")
     : `${num(inj.heading_deg, 2)} ± ${num(inj.sigma_deg, 2)} deg${inj.enabled ? "" : " (injection off: NF_INJECT = 0)"}`);
-  text("accepted", inj.confirming ? "checking..." : inj.accepted === null && inj.heading_deg === null ? "-" : yesNo(inj.accepted));
+  text("accepted", !inj.confirming && inj.accepted === null && inj.heading_deg === null ? "-" : tookIt(inj, inj.accepted));
   text("accepted-detail", inj.detail || "");
   text("ekf", inj.ekf_error_deg === null || inj.ekf_error_deg === undefined ? "-" : `${num(inj.ekf_error_deg, 2)} deg`);
   renderControl(s);
-  renderRuns(s.runs || []);
+  renderRuns(s.runs || [], inj, s.control && s.control.enabled);
   drawHeading($("plot-heading"), s.history || [], s.progress);
   drawRates($("plot-rates"), s.rates);
 }
@@ -94,22 +113,35 @@ function renderControl(s) {
   const hint = $("start-hint");
   hint.textContent = s.start_refusal ? `A start now would be refused: ${s.start_refusal}` : "";
   $("cancel").disabled = !s.running;
+  // an answer stays only while the state it was given in lasts (a refusal must not outlive the run it names)
+  if (reply && reply.state !== s.state) { reply = null; const r = $("reply"); r.className = "reply"; r.textContent = ""; }
 }
 
-function renderRuns(runs) {
+const RUN_COLUMNS = ["run", "state", "heading", "sigma", "verdict", "autopilot", "why it ended", "download"];
+const FINISHED = ["done", "failed", "abandoned"];
+
+function renderRuns(runs, inj, control) {
   const body = $("runs").querySelector("tbody");
   body.replaceChildren();
   if (!runs.length) {
     const tr = document.createElement("tr"); const td = document.createElement("td");
-    td.colSpan = 7; td.textContent = "no runs recorded yet"; td.className = "muted"; tr.appendChild(td); body.appendChild(tr);
+    td.colSpan = RUN_COLUMNS.length; td.textContent = "no runs recorded yet"; td.className = "muted"; tr.appendChild(td); body.appendChild(tr);
     return;
   }
   for (const r of runs) {
     const tr = document.createElement("tr");
     const cells = [r.name, r.state, r.heading_deg === undefined || r.heading_deg === null ? "-" : `${num(r.heading_deg, 2)} deg`,
       r.sigma_deg === undefined || r.sigma_deg === null ? "-" : `${num(r.sigma_deg, 2)} deg`, r.quality || "-",
-      r.accepted === undefined ? "-" : yesNo(r.accepted), r.outcome || r.reason || ""];
-    for (const c of cells) { const td = document.createElement("td"); td.textContent = c; tr.appendChild(td); }
+      r.accepted === undefined ? "-" : r.name === inj.run ? tookIt(inj, r.accepted) : yesNo(r.accepted), r.outcome || r.reason || ""];
+    cells.forEach((c, i) => { const td = document.createElement("td"); td.textContent = c; td.dataset.label = RUN_COLUMNS[i]; tr.appendChild(td); });
+    const td = document.createElement("td"); td.dataset.label = RUN_COLUMNS[7];
+    if (control && FINISHED.includes(r.state)) {
+      const a = document.createElement("a"); a.href = `api/runs/${encodeURIComponent(r.name)}/archive`; a.textContent = "tar.gz";
+      a.className = "download"; a.dataset.run = r.name;
+      a.addEventListener("click", (ev) => { ev.preventDefault(); download(r.name, a.href); });
+      td.appendChild(a);
+    } else td.textContent = "-";
+    tr.appendChild(td);
     body.appendChild(tr);
   }
 }
@@ -183,7 +215,7 @@ function unwrap(values) {
 function drawHeading(canvas, history, progress) {
   const { ctx, w, h } = setup(canvas);
   const pts = history.filter((p) => p.heading_deg !== null && p.sigma_deg !== null);
-  if (!pts.length) { message(ctx, w, h, history.length ? "no usable estimate yet" : "the estimate appears after the first lap"); return; }
+  if (!pts.length) { text("heading-note", ""); message(ctx, w, h, history.length ? "no usable estimate yet" : "the estimate appears after the first lap"); return; }
   const laps = pts.map((p) => p.lap), hd = unwrap(pts.map((p) => p.heading_deg)), sg = pts.map((p) => p.sigma_deg);
   const xr = [Math.min(0, ...laps), Math.max(...laps) + 1];
   // top: heading with its 1-sigma band
@@ -211,9 +243,8 @@ function drawHeading(canvas, history, progress) {
   if (target) {
     ctx.strokeStyle = COLORS.target; ctx.setLineDash([6, 4]); ctx.beginPath();
     ctx.moveTo(bot.x, g.Y(Math.log10(target))); ctx.lineTo(bot.x + bot.w, g.Y(Math.log10(target))); ctx.stroke(); ctx.setLineDash([]);
-    ctx.fillStyle = COLORS.target; ctx.textAlign = "right"; ctx.textBaseline = "bottom";
-    ctx.fillText(`target ${target} deg`, bot.x + bot.w - 2, g.Y(Math.log10(target)) - 2);
   }
+  text("heading-note", target ? `dashed green line: the target sigma, ${target} deg` : "");
   ctx.strokeStyle = COLORS.y; ctx.lineWidth = 2; ctx.beginPath();
   sg.forEach((v, i) => { const x = g.X(laps[i]), y = g.Y(Math.log10(v)); i ? ctx.lineTo(x, y) : ctx.moveTo(x, y); }); ctx.stroke();
   ctx.fillStyle = COLORS.y; sg.forEach((v, i) => { ctx.beginPath(); ctx.arc(g.X(laps[i]), g.Y(Math.log10(v)), 3, 0, 2 * Math.PI); ctx.fill(); });
@@ -244,26 +275,42 @@ function drawRates(canvas, r) {
     ctx.strokeStyle = COLORS[axis]; ctx.lineWidth = 1;
     for (const p of r.current_lap) { ctx.beginPath(); ctx.arc(f.X(p[0]), f.Y(p[i] * k), 4, 0, 2 * Math.PI); ctx.stroke(); }
   }
-  ctx.textAlign = "left"; ctx.textBaseline = "top";
-  ctx.fillStyle = COLORS.x; ctx.fillText("gyro x", box.x + 6, box.y + 4);
-  ctx.fillStyle = COLORS.y; ctx.fillText("gyro y", box.x + 56, box.y + 4);
-  ctx.fillStyle = COLORS.axis; ctx.fillText("filled: mean of the completed laps, open: this lap", box.x + 106, box.y + 4);
-  text("rates-note", `${r.laps_averaged} completed laps; lines: ${r.model}` + (r.heading_deg === null ? " (no heading yet: no fit drawn)" : `, H = ${num(r.heading_deg, 2)} deg`));
+  text("rates-note", `${plural(r.laps_averaged, "completed lap", "completed laps")}; lines: ${r.model}` + (r.heading_deg === null ? " (no heading yet: no fit drawn)" : `, H = ${num(r.heading_deg, 2)} deg`));
 }
 
 // ---- control -----------------------------------------------------------------------------------
 async function send(path, body) {
-  const reply = $("reply");
+  const out = $("reply");
   const token = $("token").value.trim();
-  reply.className = "reply"; reply.textContent = "sending...";
+  reply = null;
+  out.className = "reply"; out.textContent = "sending...";
   try {
     const r = await fetch(path, { method: "POST", headers: { "Content-Type": "application/json", "Authorization": `Bearer ${token}` },
       body: JSON.stringify(body), credentials: "omit", cache: "no-store" });
     const j = await r.json();
-    reply.className = j.taken ? "reply ok" : "reply bad";
-    reply.textContent = j.taken ? `${path.replace("api/", "")}: taken (${j.result})` : `${path.replace("api/", "")} refused: ${j.reason}`;
+    const verb = path.replace("api/", "");
+    // the service's reasons may end with "; start refused" themselves: say it once
+    const reason = String(j.reason || "").replace(new RegExp(`;\\s*${verb} refused$`), "");
+    out.className = j.taken ? "reply ok" : "reply bad";
+    out.textContent = j.taken ? `${verb}: taken (${j.result})` : `${verb} refused: ${reason}`;
   } catch (err) {
-    reply.className = "reply bad"; reply.textContent = `no answer from the service (${err})`;
+    out.className = "reply bad"; out.textContent = `no answer from the service (${err})`;
+  }
+  reply = { state: last ? last.state : null };
+}
+
+async function download(name, href) {
+  const out = $("reply");
+  out.className = "reply"; out.textContent = `downloading ${name}...`;
+  try {
+    const r = await fetch(href, { headers: { "Authorization": `Bearer ${$("token").value.trim()}` }, credentials: "omit", cache: "no-store" });
+    if (!r.ok) { const j = await r.json().catch(() => ({})); throw new Error(j.reason || `HTTP ${r.status}`); }
+    const url = URL.createObjectURL(await r.blob());
+    const a = document.createElement("a"); a.href = url; a.download = `${name}.tar.gz`; document.body.appendChild(a); a.click(); a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 60000);
+    out.className = "reply ok"; out.textContent = `${name}.tar.gz downloaded`;
+  } catch (err) {
+    out.className = "reply bad"; out.textContent = `download of ${name} refused: ${err.message || err}`;
   }
 }
 
@@ -272,16 +319,101 @@ function startBody() {
   return { laps: n("laps"), target_sigma_deg: n("target"), method: $("method").value, time_limit_s: n("limit") };
 }
 
-function connect() {
-  const es = new EventSource("api/events");
-  es.onopen = () => { const l = $("live"); l.textContent = "live"; l.className = "pill on"; };
-  es.onerror = () => { const l = $("live"); l.textContent = "reconnecting"; l.className = "pill off"; };
-  es.onmessage = (ev) => render(JSON.parse(ev.data));
+// ---- the event stream --------------------------------------------------------------------------
+function streamToken() {
+  const t = $("token").value.trim();
+  return t && t !== link.tokenRefused ? t : "";
+}
+
+async function connect() {
+  const gen = ++link.gen;
+  const ctl = new AbortController();
+  link.ctl = ctl; link.retryAt = null;
+  const token = streamToken();
+  const headers = { "Accept": "text/event-stream" };
+  if (token) headers.Authorization = `Bearer ${token}`;
+  let r;
+  try {
+    r = await fetch("api/events", { headers, credentials: "omit", cache: "no-store", signal: ctl.signal });
+  } catch (err) {
+    return lost(gen, "no answer");
+  }
+  if (!r.ok) {
+    const why = (await r.text().catch(() => "")).trim().slice(0, 200);
+    if (r.status === 401) link.tokenRefused = token;   // the stream is retried without it (said on the page)
+    if (r.status === 503) $("control").classList.remove("hidden");   // the token field: a reserved stream
+    return lost(gen, `HTTP ${r.status}${why ? `: ${why}` : ""}`);
+  }
+  link.up = true; link.why = ""; link.retryMs = RETRY_MIN_MS; link.lastByteMs = Date.now();
+  link.withToken = !!token;
+  showLink();
+  const reader = r.body.getReader();
+  const decoder = new TextDecoder();
+  let buf = "";
+  try {
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (done) break;
+      link.lastByteMs = Date.now();
+      buf += decoder.decode(value, { stream: true });
+      let i;
+      while ((i = buf.indexOf("\n\n")) >= 0) {
+        const event = buf.slice(0, i); buf = buf.slice(i + 2);
+        for (const line of event.split("\n")) {
+          if (line.startsWith("data: ")) { lastUpdateMs = Date.now(); render(JSON.parse(line.slice(6))); showLink(); }
+        }
+      }
+    }
+  } catch (err) {
+    return lost(gen, ctl.signal.aborted ? link.abortWhy || "the stream went silent" : "the stream broke");
+  }
+  lost(gen, "the service closed the stream");
+}
+
+function lost(gen, why) {
+  if (gen !== link.gen) return;   // an older stream (replaced on purpose): nothing to do
+  link.up = false; link.why = why;
+  const wait = link.retryMs;
+  link.retryMs = Math.min(RETRY_MAX_MS, link.retryMs * 2);
+  link.retryAt = Date.now() + wait;
+  setTimeout(() => { if (gen === link.gen) connect(); }, wait);
+  showLink();
+}
+
+function reconnect(why) {
+  link.abortWhy = why;
+  if (link.ctl) link.ctl.abort();
+  link.up = false;
+  link.retryMs = RETRY_MIN_MS;
+  connect();
+}
+
+function showLink() {
+  const now = Date.now();
+  if (link.up && now - link.lastByteMs > SILENT_AFTER_MS) { link.abortWhy = "the stream went silent"; link.ctl.abort(); }
+  const stale = !link.up || lastUpdateMs === null || now - lastUpdateMs > STALE_AFTER_MS;
+  document.body.classList.toggle("stale", stale);
+  const pill = $("live");
+  const retry = link.retryAt === null ? "" : ` in ${Math.max(0, Math.ceil((link.retryAt - now) / 1000))} s`;
+  pill.textContent = link.up ? (stale ? "no news" : "live") : `reconnecting${retry}`;
+  pill.className = link.up && !stale ? "pill on" : "pill off";
+  text("updated", lastUpdateMs === null ? "no update yet" : `last update ${clock(lastUpdateMs)}`);
+  const banner = $("banner");
+  banner.classList.toggle("hidden", !stale);
+  if (!stale) return;
+  const since = lastUpdateMs === null ? "" : `; the autopilot's yaw may be unaided since ${clock(lastUpdateMs)}`;
+  const what = link.up ? `the service sent no news for ${Math.round((now - lastUpdateMs) / 1000)} s` : "service not answering";
+  const how = link.up ? "" : ` (${link.why}); reconnecting${retry}`;
+  const tokenNote = link.tokenRefused ? "; the event stream refused the token, so the page follows without it" : "";
+  text("banner-text", `${what}${since}${how}${tokenNote}. The figures below are from the last update.`);
 }
 
 window.addEventListener("DOMContentLoaded", () => {
   $("start").addEventListener("click", () => send("api/start", startBody()));
   $("cancel").addEventListener("click", () => send("api/cancel", {}));
+  // a token typed in: follow with it (a reserved stream, never refused for want of a slot)
+  $("token").addEventListener("change", () => { if (streamToken() && !(link.up && link.withToken)) reconnect("the token was given"); });
   window.addEventListener("resize", () => { if (last) render(last); });
+  setInterval(showLink, 500);
   connect();
 });
