@@ -40,7 +40,7 @@ def test_a_token_holder_always_gets_a_stream_and_anonymous_ones_are_limited_per_
         serve_for(b, 2.0)
 
         def clients():
-            opened, out = [], {}
+            opened, out, held = [], {}, []
             try:
                 # one address: MAX_STREAMS_PER_ADDRESS, then 503 naming the limit
                 for _ in range(MAX_STREAMS_PER_ADDRESS):
@@ -59,7 +59,6 @@ def test_a_token_holder_always_gets_a_stream_and_anonymous_ones_are_limited_per_
                 out["full"] = (status, r.read().decode())
                 conn.close()
                 # the token holder: always a stream, even with every anonymous slot taken
-                held = []
                 for _ in range(MAX_CONTROL_STREAMS + 1):
                     status, conn, r = _open_stream(b, {"Authorization": f"Bearer {TOKEN}"})
                     assert status == 200 and _first_event(r)["control"] == {"enabled": True}
@@ -76,6 +75,8 @@ def test_a_token_holder_always_gets_a_stream_and_anonymous_ones_are_limited_per_
             finally:
                 for c in opened:
                     c.close()
+                for _, r in held:
+                    r.close()
             return out
 
         out = while_serving(b, clients)

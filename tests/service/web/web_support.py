@@ -77,4 +77,6 @@ class EventStream:
                 return json.loads(line[6:])
 
     def close(self) -> None:
+        """The response holds the socket too (the server says Connection: close, so http.client let go of it)."""
+        self.response.close()
         self.conn.close()

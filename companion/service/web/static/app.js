@@ -114,7 +114,7 @@ function renderControl(s) {
   hint.textContent = s.start_refusal ? `A start now would be refused: ${s.start_refusal}` : "";
   $("cancel").disabled = !s.running;
   // an answer stays only while the state it was given in lasts (a refusal must not outlive the run it names)
-  if (reply && reply.state !== s.state) { reply = null; const r = $("reply"); r.className = "reply"; r.textContent = ""; }
+  if (reply && reply.refused && reply.state !== s.state) { reply = null; const r = $("reply"); r.className = "reply"; r.textContent = ""; }
 }
 
 const RUN_COLUMNS = ["run", "state", "heading", "sigma", "verdict", "autopilot", "why it ended", "download"];
@@ -296,7 +296,7 @@ async function send(path, body) {
   } catch (err) {
     out.className = "reply bad"; out.textContent = `no answer from the service (${err})`;
   }
-  reply = { state: last ? last.state : null };
+  reply = { state: last ? last.state : null, refused: out.className !== "reply ok" };
 }
 
 async function download(name, href) {
