@@ -59,3 +59,9 @@ def test_the_heading_history_is_bounded_per_run():
     snaps.s.current_run = SimpleNamespace(collector=SimpleNamespace(dwells=[]), stop=SimpleNamespace(last=None))
     snaps._follow_run()
     assert len(snaps._history) == 0, "a new run starts a new history"
+
+
+def test_a_count_of_laps_is_said_in_the_singular_for_one():
+    from companion.service.status_snapshot import laps_text
+
+    assert [laps_text(n) for n in (0, 1, 2)] == ["0 laps", "1 lap", "2 laps"]

@@ -4,8 +4,9 @@ BlueOS's helper service scans the TCP ports listening on 0.0.0.0 or ::, GETs `/`
 and `/register_service`, parses the JSON as its ServiceMetadata (name, description, icon, company,
 version, webpage, api required; route, new_page, works_in_relative_paths ... optional) and puts the page in
 its menu. With works_in_relative_paths true it proxies the page at /extensionv2/<name, lower-case
-alphanumerics>/ (an nginx location passing Host, Upgrade and the X-Forwarded-* headers), so the page uses
-relative URLs only. Source: bluerobotics/BlueOS core/services/helper/main.py (ServiceMetadata,
+alphanumerics>/ (an nginx location with `proxy_set_header Host $host` (the port dropped), X-Real-IP,
+X-Forwarded-For and X-Forwarded-Proto; no Upgrade, no X-Forwarded-Host or -Port), so the page uses relative
+URLs only and the server's same-origin check allows for the dropped port (server.py). Source: bluerobotics/BlueOS core/services/helper/main.py (ServiceMetadata,
 Helper.scan_ports, Helper.setup_nginx_route), read at commit 8e16119 (2026-08-21).
 """
 

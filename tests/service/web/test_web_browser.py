@@ -267,6 +267,7 @@ def test_the_page_says_not_answering_within_5_s_when_the_service_stops_and_goes_
             _wait(driver, lambda: _text(driver, "live") == "live", "the live event stream")
             _wait(driver, lambda: _text(driver, "state") == "IDLE", "the idle state")
             live = _stale_marks(driver)
+            live["hint"], live["version"] = _text(driver, "state-hint"), _text(driver, "version")
             old = b.web
             old.stop()
             t0 = time.monotonic()
@@ -287,7 +288,10 @@ def test_the_page_says_not_answering_within_5_s_when_the_service_stops_and_goes_
     finally:
         driver.quit()
         b.close()
-    assert live == {"stale": False, "cards": 8, "marked": 0, "banner": ""}
+    from companion.domain.version import package_version
+
+    assert live == {"stale": False, "cards": 8, "marked": 0, "banner": "", "hint": "waiting for a start command (automatic alignment is off)",
+                    "version": f"v{package_version()}"}
     assert took_s < 5.0
     assert down["cards"] == down["marked"] == 8, "every live figure marked stale"
     hhmmss = down["updated"].removeprefix("last update ")
@@ -343,7 +347,8 @@ def test_a_busy_server_503_recovers_once_a_slot_frees_and_a_token_holder_gets_a_
     finally:
         driver.quit()
         b.close()
-    assert "service not answering" in busy and "all 2 event-stream slots are taken" in busy
+    assert "the page gets no updates (HTTP 503: all 2 event-stream slots are taken; the control token gets a reserved one)" in busy
+    assert "No update received yet." in busy
     assert token_field, "the token field is offered (a reserved stream)"
     assert recovered_s < 10.0
     assert second["banner"] == "" and not second["stale"]

@@ -195,6 +195,11 @@ def test_a_finished_run_downloads_as_one_archive_that_replay_reads(tmp_path):
         serve_for(b, 1.0)
         outcome = b.service.outcomes[-1]
         name = outcome.recording.name
+        snap = while_serving(b, lambda: request(b, "GET", "/api/status"))[1]
+        # one source for "autopilot took it": the run's row and the heading card say the same, once it is known
+        assert outcome.accepted is True
+        assert snap["injection"]["run"] == name and snap["injection"]["accepted"] is True
+        assert snap["runs"][0]["name"] == name and snap["runs"][0]["accepted"] is True
 
         def fetch(path, token=None):
             conn = http.client.HTTPConnection("127.0.0.1", b.web.port, timeout=60)
@@ -278,4 +283,5 @@ def test_a_404_is_plain_with_nosniff_and_never_repeats_the_path_and_the_version_
         assert status_code == 404 and body == b"not found"
         assert headers["Content-Type"].startswith("text/plain") and headers["X-Content-Type-Options"] == "nosniff"
     assert status == 200 and snap["version"] == package_version()
+    assert snap["auto_align"] is False, "the fast test config has automatic alignment off"
     assert 'id="version"' in page

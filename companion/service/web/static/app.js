@@ -17,7 +17,8 @@ const RETRY_MIN_MS = 500, RETRY_MAX_MS = 4000;
 let last = null;
 let lastUpdateMs = null;       // Date.now() when the last snapshot arrived
 let reply = null;              // the last start / cancel answer and the state it was given in
-const link = { up: false, why: "connecting", retryAt: null, retryMs: RETRY_MIN_MS, ctl: null, gen: 0, lastByteMs: 0, tokenRefused: "" };
+const link = { up: false, why: "connecting", refused: false, retryAt: null, retryMs: RETRY_MIN_MS, ctl: null, gen: 0, lastByteMs: 0,
+               withToken: false, abortWhy: "", tokenRefused: "" };
 
 function num(x, digits) { return x === null || x === undefined ? "-" : Number(x).toFixed(digits); }
 function duration(s) {
@@ -31,7 +32,10 @@ function yesNo(v) { return v === null || v === undefined ? "unknown" : v ? "yes"
 function plural(n, one, many) { return `${n} ${n === 1 ? one : many}`; }
 function clock(ms) { return new Date(ms).toLocaleTimeString("en-GB", { hour12: false }); }
 // whether the autopilot took the heading: one text for the heading card and the run's row
-function tookIt(inj, accepted) { return inj.confirming ? "checking..." : yesNo(accepted); }
+// ("-" when there was no heading to take)
+function tookIt(confirming, accepted, heading) {
+  return confirming ? "checking..." : (accepted === null || accepted === undefined) && (heading === null || heading === undefined) ? "-" : yesNo(accepted);
+}
 
 const HINTS = {
   idle: "waiting for a start command (automatic alignment is off)",
@@ -70,7 +74,7 @@ function render(s) {
   const inj = s.injection || {};
   text("inj", inj.heading_deg === null || inj.heading_deg === undefined ? (inj.lost_reason ? `none (${inj.lost_reason})` : "none")
     : `${num(inj.heading_deg, 2)} ± ${num(inj.sigma_deg, 2)} deg${inj.enabled ? "" : " (injection off: NF_INJECT = 0)"}`);
-  text("accepted", !inj.confirming && inj.accepted === null && inj.heading_deg === null ? "-" : tookIt(inj, inj.accepted));
+  text("accepted", tookIt(inj.confirming, inj.accepted, inj.heading_deg));
   text("accepted-detail", inj.detail || "");
   text("ekf", inj.ekf_error_deg === null || inj.ekf_error_deg === undefined ? "-" : `${num(inj.ekf_error_deg, 2)} deg`);
   renderControl(s);
@@ -132,7 +136,7 @@ function renderRuns(runs, inj, control) {
     const tr = document.createElement("tr");
     const cells = [r.name, r.state, r.heading_deg === undefined || r.heading_deg === null ? "-" : `${num(r.heading_deg, 2)} deg`,
       r.sigma_deg === undefined || r.sigma_deg === null ? "-" : `${num(r.sigma_deg, 2)} deg`, r.quality || "-",
-      r.accepted === undefined ? "-" : r.name === inj.run ? tookIt(inj, r.accepted) : yesNo(r.accepted), r.outcome || r.reason || ""];
+      r.accepted === undefined ? "-" : tookIt(r.name === inj.run && inj.confirming, r.accepted, r.heading_deg), r.outcome || r.reason || ""];
     cells.forEach((c, i) => { const td = document.createElement("td"); td.textContent = c; td.dataset.label = RUN_COLUMNS[i]; tr.appendChild(td); });
     const td = document.createElement("td"); td.dataset.label = RUN_COLUMNS[7];
     if (control && FINISHED.includes(r.state)) {
@@ -342,7 +346,7 @@ async function connect() {
     const why = (await r.text().catch(() => "")).trim().slice(0, 200);
     if (r.status === 401) link.tokenRefused = token;   // the stream is retried without it (said on the page)
     if (r.status === 503) $("control").classList.remove("hidden");   // the token field: a reserved stream
-    return lost(gen, `HTTP ${r.status}${why ? `: ${why}` : ""}`);
+    return lost(gen, `HTTP ${r.status}${why ? `: ${why}` : ""}`, true);
   }
   link.up = true; link.why = ""; link.retryMs = RETRY_MIN_MS; link.lastByteMs = Date.now();
   link.withToken = !!token;
@@ -370,9 +374,9 @@ async function connect() {
   lost(gen, "the service closed the stream");
 }
 
-function lost(gen, why) {
+function lost(gen, why, refused = false) {
   if (gen !== link.gen) return;   // an older stream (replaced on purpose): nothing to do
-  link.up = false; link.why = why;
+  link.up = false; link.why = why; link.refused = refused;
   const wait = link.retryMs;
   link.retryMs = Math.min(RETRY_MAX_MS, link.retryMs * 2);
   link.retryAt = Date.now() + wait;
@@ -402,10 +406,12 @@ function showLink() {
   banner.classList.toggle("hidden", !stale);
   if (!stale) return;
   const since = lastUpdateMs === null ? "" : `; the autopilot's yaw may be unaided since ${clock(lastUpdateMs)}`;
-  const what = link.up ? `the service sent no news for ${Math.round((now - lastUpdateMs) / 1000)} s` : "service not answering";
+  const what = link.up ? `the service sent no news for ${Math.round((now - lastUpdateMs) / 1000)} s`
+    : link.refused ? "the page gets no updates" : "service not answering";
   const how = link.up ? "" : ` (${link.why}); reconnecting${retry}`;
   const tokenNote = link.tokenRefused ? "; the event stream refused the token, so the page follows without it" : "";
-  text("banner-text", `${what}${since}${how}${tokenNote}. The figures below are from the last update.`);
+  const figures = lastUpdateMs === null ? " No update received yet." : " The figures below are from the last update.";
+  text("banner-text", `${what}${since}${how}${tokenNote}.${figures}`);
 }
 
 window.addEventListener("DOMContentLoaded", () => {
