@@ -322,6 +322,7 @@ def test_a_busy_server_503_recovers_once_a_slot_frees_and_a_token_holder_gets_a_
                 driver.get(url)
                 busy = _wait(driver, lambda: "HTTP 503" in _stale_marks(driver)["banner"] and _stale_marks(driver)["banner"], "the 503")
                 token_field = driver.find_element("id", "token").is_displayed()
+                read_only_said = driver.find_element("id", "control-off").is_displayed()
                 _save(driver, tmp_path, "status-page-busy.png")
                 others.pop().close()
                 t0 = time.monotonic()
@@ -338,18 +339,19 @@ def test_a_busy_server_503_recovers_once_a_slot_frees_and_a_token_holder_gets_a_
                 second = _stale_marks(driver)
                 driver.switch_to.window(first)
                 first_still = _text(driver, "live")
-                return busy, token_field, recovered_s, second, first_still
+                return busy, token_field, read_only_said, recovered_s, second, first_still
             finally:
                 for o in others:
                     o.close()
 
-        busy, token_field, recovered_s, second, first_still = while_serving(b, operator, max_s=1e6)
+        busy, token_field, read_only_said, recovered_s, second, first_still = while_serving(b, operator, max_s=1e6)
     finally:
         driver.quit()
         b.close()
     assert "the page gets no updates (HTTP 503: all 2 event-stream slots are taken; the control token gets a reserved one)" in busy
     assert "No update received yet." in busy
     assert token_field, "the token field is offered (a reserved stream)"
+    assert not read_only_said, "no read-only notice before the service has said it has no token"
     assert recovered_s < 10.0
     assert second["banner"] == "" and not second["stale"]
     assert first_still == "live", "the anonymous page kept its stream"
