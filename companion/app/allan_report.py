@@ -8,7 +8,11 @@ entry per axis gx, gy, gz (unit deg/s) and ax, ay, az (unit m/s^2), each with `w
 (unit*sqrt(s), the angle or velocity random walk) and `white_noise_tau_s` (where read),
 `bias_instability` (the Allan floor, unit), `bias_instability_ieee` (floor / 0.664),
 `bias_instability_tau_s` (where the floor is, the paper's "drift from"), `rate_random_walk`
-(unit/sqrt(s) or null) and `rate_random_walk_tau_s`, `unit`, and the curve `tau_s` / `adev`.
+(unit/sqrt(s) or null) and `rate_random_walk_tau_s`, `unit`, and the curve `tau_s` / `adev`; `quality`
+and `quality_reasons`, the gyro's health judged as `replay` judges it (model_check.py): rejected when the
+gyro is stuck (its figures then describe no live sensor; `allan` exits 3 as `replay` does), degraded
+when some segments have sensor faults or a gyro frozen part-way (the first named, the figures include
+them), else ok.
 """
 
 from pathlib import Path
@@ -16,6 +20,7 @@ from typing import Callable
 
 from companion.domain.exceptions import RecordingFormatError
 from companion.northfinding.allan_deviation import allan_figures
+from companion.northfinding.model_check import dwell_problems, stuck_reason
 from companion.storage.output_files import staged_files
 from companion.storage.recording.reader import open_recording, open_samples_file
 from companion.storage.recording.summaries import ALLAN_AXES, pooled_allan_sums
@@ -41,7 +46,8 @@ def allan_report(source, plot_dir: str | None, on_progress: Callable[[float], No
         f = allan_figures(curve)
         curves[name], figs[name] = (curve.tau_s, curve.adev), f
         axes[name] = {**f.__dict__, "unit": unit, "tau_s": curve.tau_s.tolist(), "adev": curve.adev.tolist()}
-    report = {"source": str(src), "segments": sums.segments, "sample_rate_hz": rate, "axes": axes}
+    quality, reasons = _gyro_verdict(sums.health)
+    report = {"source": str(src), "segments": sums.segments, "sample_rate_hz": rate, "quality": quality, "quality_reasons": reasons, "axes": axes}
     if plot_dir is None:
         return report, []
     from companion.app.plots import plot_allan  # lazy: plots (matplotlib) only when asked for
@@ -50,3 +56,16 @@ def allan_report(source, plot_dir: str | None, on_progress: Callable[[float], No
         plot_allan({k: curves[k] for k in ("gx", "gy")}, figs, stage.path("allan_gyro.png"))
         plot_allan({k: curves[k] for k in ("ax", "ay")}, figs, stage.path("allan_accel.png"))
     return report, list(stage.staged.values())
+
+
+def _gyro_verdict(health) -> tuple[str, list[str]]:
+    """(quality, reasons) of the gyro over the still segments: stuck_reason rejects, dwell_problems degrades."""
+    stuck = stuck_reason(health)
+    if stuck:
+        return "rejected", [stuck + ": the Allan figures describe no live sensor"]
+    faulty = [(h, p) for h, p in zip(health, dwell_problems(health)) if p]
+    if faulty:
+        h, p = faulty[0]
+        return "degraded", [f"{len(faulty)} of {len(health)} segment(s) have sensor faults and are included; first: "
+                            f"lap {h.lap} position {h.position}: {'; '.join(p)}"]
+    return "ok", []

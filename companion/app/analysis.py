@@ -58,6 +58,15 @@ def lap_duration_s(stats) -> float:
     return float(stats[-1].t_last_s - stats[0].t_first_s)
 
 
+def _both_axes_bound(bound_x, bound_y) -> np.ndarray:
+    """The bound of both axes' information combined, 1 / sqrt(1 / bx^2 + 1 / by^2), as bx by / sqrt(bx^2 +
+    by^2): a stuck gyro's axis measures a noise of 0 and so a bound of 0, which the reciprocal form would
+    divide by (a RuntimeWarning); both 0 gives 0."""
+    bx, by = np.asarray(bound_x, dtype=float), np.asarray(bound_y, dtype=float)
+    norm = np.hypot(bx, by)
+    return np.divide(bx * by, norm, out=np.zeros_like(norm), where=norm > 0)
+
+
 def analyze(rec: RecordingSummary, accel_model: AccelTemperatureModel, settings: AnalysisSettings,
             pipeline: PaperPipelineParams = PaperPipelineParams(), show_progress: bool = True) -> dict:
     """Everything `analyze` reports, as one JSON-ready dict (arrays as lists). `rec`: the recording's
@@ -80,7 +89,7 @@ def analyze(rec: RecordingSummary, accel_model: AccelTemperatureModel, settings:
     n_x, n_y = white_noise_density(dwells, 0), white_noise_density(dwells, 1)
     k = np.arange(1, settings.max_laps + 1)
     bound_x = white_noise_bound_deg(n_x, amplitude, k * dwell_per_lap_s)
-    bound_xy = 1.0 / np.sqrt(1.0 / bound_x**2 + 1.0 / white_noise_bound_deg(n_y, amplitude, k * dwell_per_lap_s) ** 2)
+    bound_xy = _both_axes_bound(bound_x, white_noise_bound_deg(n_y, amplitude, k * dwell_per_lap_s))
     assert result.check is not None  # check_paper (above) applied the model check
     summary = {
         "format_version": SUMMARY_FORMAT_VERSION,

@@ -624,7 +624,7 @@ def _cmd_analyze(args) -> int:
     else:
         print(carousel_summary_table(summary) if carousel else summary_table(summary))
         print("wrote " + ", ".join(str(f) for f in files))
-    return 0
+    return EXIT_REJECTED if summary["quality"] == "rejected" else 0  # as replay's: the report is written either way
 
 
 def _cmd_allan(args) -> int:
@@ -632,6 +632,8 @@ def _cmd_allan(args) -> int:
 
         require_matplotlib()
     report, files = allan_report(args.source, None if args.no_plots else args.out or "", _reading_progress("allan: reading", args.json))
+    for reason in report["quality_reasons"]:
+        print(f"north-finder: warning: {reason}", file=sys.stderr)
     if args.json:
         print(json_text(report))
     else:
@@ -640,9 +642,10 @@ def _cmd_allan(args) -> int:
             unit = f["unit"]
             rrw = "--" if f["rate_random_walk"] is None else f"{f['rate_random_walk']:.3e} @ {f['rate_random_walk_tau_s']:g} s"
             print(f"{axis:<5} {f['white_noise']:>11.3e} {unit}*sqrt(s) {f['bias_instability']:>11.3e} {unit} @ {f['bias_instability_tau_s']:g} s {rrw:>26}")
+        print(f"quality {report['quality']}" + "".join(f"\n  because {r}" for r in report["quality_reasons"]))
         for fpath in files:
             print(f"wrote {fpath}")
-    return 0
+    return EXIT_REJECTED if report["quality"] == "rejected" else 0
 
 
 def _reading_progress(label: str, quiet: bool):

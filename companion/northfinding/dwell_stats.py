@@ -78,7 +78,7 @@ def _summarised(dwells: list[Dwell], accel_model: AccelTemperatureModel, pipelin
             gyro_mean_dps=d.gyro_mean_dps, temp_mean_c=float(np.mean(d.temp_c)),
             summary=summarise_dwell(d, accel_model),
             noise_diffs_dps=np.column_stack([block_mean_differences(d.gyro_dps[:, k], d.sample_interval_s, ALLAN_TAU_S) for k in (0, 1)]),
-            paper=p, accel_model=accel_model, pipeline=pipeline, health=gyro_health(d.t_s, d.gyro_dps),
+            paper=p, accel_model=accel_model, pipeline=pipeline, health=gyro_health(d.t_s, d.gyro_dps, d.block.accel_mps2, d.temp_c),
             carousel=summarise_leg(d, accel_model) if d.moving else None,
         )
         for d, p in zip(dwells, paper)

@@ -20,7 +20,15 @@ from companion.northfinding.cramer_rao import white_noise_density
 from companion.northfinding.dwell_stats import DwellStats, require_stats
 from companion.northfinding.heading_kalman import heading_kalman
 from companion.northfinding.heading_result import HeadingResult, PositionReport
-from companion.northfinding.model_check import InnovationTest, apply_check, check_estimate, earth_rate_fit_uv, stuck_reason
+from companion.northfinding.model_check import (
+    InnovationTest,
+    apply_check,
+    check_estimate,
+    dwell_problems,
+    earth_rate_fit_uv,
+    stuck_dwells_note,
+    stuck_reason,
+)
 
 METHOD_NAME = "kalman"
 DISTURBED_FACTOR = 3.0
@@ -44,7 +52,7 @@ def estimate_kalman(
         raise MethodInputError("no dwell to estimate from")
     dwells = require_stats(dwells, accel_model)
     summaries = [d.summary for d in dwells]
-    faults = [d.health.problems() for d in dwells]
+    faults = dwell_problems(dwells)
     scatter = np.array([max(s.gyro_sd_dps[0], s.gyro_sd_dps[1]) if not f else np.nan for s, f in zip(summaries, faults)])
     typical = max(float(np.nanmedian(scatter)) if np.isfinite(scatter).any() else 0.0, SCATTER_FLOOR_DPS)
     reasons = []
@@ -59,7 +67,7 @@ def estimate_kalman(
             reasons.append("")
     used = [s for s, r in zip(summaries, reasons) if not r]
     if len({round(s.yaw_deg % 360.0, 6) for s in used}) < 3:
-        raise MethodInputError("method 'kalman' needs usable dwells at 3 or more distinct headings")
+        raise MethodInputError("method 'kalman' needs usable dwells at 3 or more distinct headings" + _left_out(dwells, reasons))
     quiet = [d for d, r in zip(dwells, reasons) if not r]
     noise = (white_noise_density(quiet, 0), white_noise_density(quiet, 1))
     g_note = g_sensitivity_note
@@ -83,7 +91,7 @@ def estimate_kalman(
             f"{ax} floor {d.floor_dps:.2g} deg/s, rate random walk {d.rate_random_walk_dps_rts:.2g} deg/s/sqrt(s)"
             for ax, d in zip(("gx", "gy"), k.drift)
         ),
-    ) + ((g_note,) if g_note else ()) + ((f"gyro biases estimated afresh after {len(bias_epochs_s)} restart(s)",) if bias_epochs_s else ())
+    ) + ((g_note,) if g_note else ()) + ((stuck,) if (stuck := stuck_dwells_note(dwells, faults)) else ()) + ((f"gyro biases estimated afresh after {len(bias_epochs_s)} restart(s)",) if bias_epochs_s else ())
     result = HeadingResult(
         method=METHOD_NAME,
         heading_deg=k.heading_deg[-1],
@@ -101,3 +109,12 @@ def estimate_kalman(
     check = check_estimate(result, latitude_deg, [s.yaw_deg for s in used], earth_rate_fit_uv(k.rate_uv_dps, k.rate_uv_cov_dps2),
                            InnovationTest(k.innovation_chi2, k.innovation_count), stuck_reason(dwells))
     return apply_check(result, check)
+
+
+def _left_out(dwells: Sequence[DwellStats], reasons: Sequence[str]) -> str:
+    """How many dwells were left out and the first one's reason, for the refusal ("" when none was)."""
+    out = [(d, r) for d, r in zip(dwells, reasons) if r]
+    if not out:
+        return ""
+    d, r = out[0]
+    return f"; {len(out)} of {len(dwells)} dwell(s) left out, first lap {d.lap} position {d.position}: {r}"

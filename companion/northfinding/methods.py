@@ -12,7 +12,14 @@ from companion.northfinding.kalman_method import estimate_kalman
 from companion.northfinding.carousel_method import estimate_carousel
 from companion.northfinding.dwell_stats import DwellStats, require_stats
 from companion.northfinding.gyro_array import chip_inputs, estimate_array
-from companion.northfinding.model_check import apply_check, check_estimate, earth_rate_fit_dwells, stuck_reason, with_gravity_check
+from companion.northfinding.model_check import (
+    apply_check,
+    check_estimate,
+    dwell_problems,
+    earth_rate_fit_dwells,
+    stuck_reason,
+    with_gravity_check,
+)
 from companion.northfinding.position_pipeline import PaperPipelineParams
 
 METHOD_NAMES = tuple(m.value for m in Method)
@@ -70,7 +77,8 @@ def check_paper(result: HeadingResult, stats: Sequence[DwellStats], latitude_deg
     used_stats = [by_key[(p.lap, p.position)] for p in used if (p.lap, p.position) in by_key]
     fit = earth_rate_fit_dwells([d.lap for d in used_stats], [d.yaw_deg for d in used_stats],
                                 [d.summary.gyro_mean_dps[:2] for d in used_stats])
-    bad = [f"lap {d.lap} position {d.position}: {'; '.join(problems)}" for d in used_stats if (problems := d.health.problems())]
+    faults = {(d.lap, d.position): f for d, f in zip(stats, dwell_problems(stats))}
+    bad = [f"lap {d.lap} position {d.position}: {'; '.join(problems)}" for d in used_stats if (problems := faults[(d.lap, d.position)])]
     sensor = stuck_reason(stats) or (f"method paper used {len(bad)} dwell(s) with sensor faults (it cannot leave them out); first: {bad[0]}"
                                     if bad else "")
     checked = apply_check(result, check_estimate(result, latitude_deg, [p.yaw_deg for p in used], fit, None, sensor))

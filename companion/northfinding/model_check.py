@@ -53,6 +53,7 @@ import numpy as np
 
 from companion.northfinding.earth_rate import EARTH_RATE_DPS, horizontal_earth_rate_dps
 from companion.northfinding.heading_result import HeadingResult, finite_or_none
+from companion.northfinding.sensor_health import QUANTISED_MIN_SAMPLES
 
 Z_LIMIT = 3.0
 Z_REJECT = 5.0
@@ -201,6 +202,37 @@ def stuck_reason(dwells) -> str:
             if np.all(values == values[0]):
                 return f"gyro {name} is stuck: {float(values[0]):g} deg/s in every sample of all {len(dwells)} dwells"
     return ""
+
+
+def dwell_problems(dwells) -> list[tuple[str, ...]]:
+    """Each dwell's sensor faults in words (empty when usable): its own health (sensor_health.py) and a
+    gyro frozen part-way. An axis that gives one value for a whole dwell of QUANTISED_MIN_SAMPLES or more
+    samples while it varies within other dwells of the same recording is stuck there: a live gyro's noise
+    never stops for one dwell, and a noise-free simulation is constant in every dwell (stuck_reason
+    judges a gyro stuck in all of them). dwells: DwellStats."""
+    dwells = list(dwells)
+    varies = [any(not d.health.constant[axis] for d in dwells) for axis in (0, 1)]
+    out = []
+    for d in dwells:
+        problems = d.health.problems()
+        if d.health.n_samples >= QUANTISED_MIN_SAMPLES:
+            stuck = [name for axis, name in ((0, "x"), (1, "y")) if varies[axis] and d.health.constant[axis]]
+            if stuck:
+                values = ", ".join(f"{d.gyro_mean_dps[axis]:g}" for axis, name in ((0, "x"), (1, "y")) if name in stuck)
+                problems += (f"gyro {' and '.join(stuck)} stuck: one value ({values} deg/s) in all {d.health.n_samples} samples, "
+                             "while the gyro varies within other dwells",)
+        out.append(problems)
+    return out
+
+
+def stuck_dwells_note(dwells, problems) -> str:
+    """One line naming the dwells dwell_problems found stuck ("" when none): the first and last, and how many."""
+    stuck = [d for d, p in zip(dwells, problems) if any(" stuck: " in q for q in p)]
+    if not stuck:
+        return ""
+    first, last = stuck[0], stuck[-1]
+    return (f"gyro stuck in {len(stuck)} dwell(s), lap {first.lap} position {first.position} to lap {last.lap} position {last.position}: "
+            "left out")
 
 
 def check_estimate(

@@ -12,6 +12,7 @@ from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.allan_deviation import AllanSums
 from companion.northfinding.dwell_stats import DwellStats, summarise_dwells
 from companion.northfinding.position_pipeline import PaperPipelineParams
+from companion.northfinding.sensor_health import GyroHealth, gyro_health
 from companion.storage.recording.reader import DwellReader, open_recording
 from companion.storage.recording.schema import RecordingMeta
 
@@ -63,11 +64,23 @@ def summarise_recording(directory, accel_model: AccelTemperatureModel, pipeline:
 
 
 @dataclass(frozen=True)
+class SegmentHealth:
+    """One still segment's gyro health (sensor_health.py) with what model_check.stuck_reason and
+    dwell_problems read beside it, so `allan` judges the gyro as `replay` does."""
+
+    lap: int
+    position: int
+    health: GyroHealth
+    gyro_mean_dps: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class PooledAllanSums:
-    """Allan sums per axis (ALLAN_AXES) over the still segments, and each segment's median spacing."""
+    """Allan sums per axis (ALLAN_AXES) over the still segments, each segment's median spacing and health."""
 
     axes: dict
     sample_intervals_s: tuple[float, ...]
+    health: tuple[SegmentHealth, ...] = ()
 
     @property
     def segments(self) -> int:
@@ -87,12 +100,15 @@ def pooled_allan_sums(reader: DwellReader) -> PooledAllanSums:
     taken while the yaw stage turned, format v2, holds the table's rate and is left out)."""
     sums = {name: AllanSums() for name in ALLAN_AXES}
     intervals = []
+    health = []
     for d in reader:
         if d.moving:
             continue
         dt = d.sample_interval_s
         intervals.append(dt)
+        with np.errstate(over="ignore", invalid="ignore"):  # a 1e308 cell: its health says so, the Allan sums refuse it
+            health.append(SegmentHealth(d.lap, d.position, gyro_health(d.t_s, d.gyro_dps, d.accel_mps2, d.temp_c), d.gyro_mean_dps))
         rate_m = max(1, round(1.0 / dt)) if np.isfinite(dt) else 1
         for name, (field, col, _) in ALLAN_AXES.items():
             sums[name] = sums[name].plus(getattr(d, field)[:, col], rate_m)
-    return PooledAllanSums(sums, tuple(intervals))
+    return PooledAllanSums(sums, tuple(intervals), tuple(health))
