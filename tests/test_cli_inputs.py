@@ -139,3 +139,21 @@ def test_a_heading_within_the_limits_is_wrapped_into_0_360(tmp_path, given, trut
     out = tmp_path / "rec"
     assert main(SIM[:5] + [f"--heading={given}"] + SIM[7:] + ["--out", str(out)]) == 0
     assert read_recording(out).meta.truth_heading_deg == pytest.approx(truth, abs=1e-9)
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["replay", ""], "directory"), (["analyze", " "], "directory"), (["allan", ""], "source"),
+    (["simulate", "--profile", "ideal", "--laps", "1", "--heading", "0", "--seed", "1", "--out", ""], "--out"),
+    (["simulate", "--profile", "", "--laps", "1", "--heading", "0", "--seed", "1", "--out", "x"], "--profile"),
+    (["replay", ".", "--accel-calibration", ""], "--accel-calibration"), (["run", "--config", ""], "--config"),
+    (["analyze", ".", "--out", ""], "--out"), (["home", "--at-mark", "--config", ""], "--config"),
+])
+def test_an_empty_path_is_refused_not_read_as_the_current_directory(argv, flag, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"north-finder: error: argument {flag}: must be a path, got ") and err.count("\n") == 1
+
+
+def test_a_path_with_a_nul_character_is_refused(capsys):
+    assert main(["replay", "a\0b"]) == 2
+    assert "argument directory: a path cannot hold a NUL character" in capsys.readouterr().err

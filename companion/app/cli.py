@@ -11,6 +11,7 @@ import ctypes.util
 import logging
 import math
 import os
+import shlex
 import signal
 import sys
 import time
@@ -22,7 +23,7 @@ import numpy as np
 from companion.domain.version import package_version
 from companion.app.allan_report import allan_report
 from companion.app.bench import format_table, run_bench
-from companion.app.cli_args import OneLineParser, heading_deg, latitude_deg, number, whole_number
+from companion.app.cli_args import OneLineParser, heading_deg, latitude_deg, number, path_text, whole_number
 from companion.app.config import MAX_LAPS, load_config
 from companion.app.json_output import json_text
 from companion.app.plots import require_matplotlib
@@ -68,6 +69,7 @@ MAX_INJECT_FOR_S = 30 * 86400.0
 
 
 EXIT_REJECTED = 3
+PATH_ARGUMENTS = {"config", "out", "directory", "source", "accel_calibration", "profile"}
 
 def main(argv=None) -> int:
     try:
@@ -208,10 +210,15 @@ def _parser() -> argparse.ArgumentParser:
 
     home = sub.add_parser("home", help="home the yaw stage with its switch, or --at-mark: confirm it sits at its mark (service stopped)")
     home.add_argument("--config", help="service config YAML (its recordings_dir)")
+    home.add_argument("--out", help="the service's recordings directory, as `run --out` (default: the config's recordings_dir)")
     home.add_argument("--at-mark", action="store_true", help="the operator confirms the yaw stage sits at its mark")
     home.add_argument("--measure-turn", action="store_true",
                       help="after homing with the switch, count the steps of one turn: the yaw gear's actual ratio")
     home.set_defaults(func=_cmd_home)
+    for command in sub.choices.values():  # every path and profile argument: an empty one is refused, not read as "."
+        for action in command._actions:
+            if action.dest in PATH_ARGUMENTS and action.type is None:
+                action.type = path_text
     return p
 
 
@@ -237,6 +244,8 @@ def _cmd_home(args) -> int:
     through the service's own safety gate (the autopilot must be heard, disarmed and still)."""
 
     config = load_config(args.config)
+    if args.out is not None:
+        config = replace(config, recordings_dir=Path(args.out))
     if args.at_mark:
         return _home_at_mark(config)
 
@@ -532,7 +541,7 @@ def _cmd_run(args) -> int:
         if service.stop_requested:
             return stopped()
         if not service.outcomes and not service.stage.known:
-            why = (f"no alignment: the {service.stage.refusal()} (`north-finder home --at-mark` with the service "
+            why = (f"no alignment: the {service.stage.refusal()} (`{_home_command(args)}` with the service "
                    "stopped, or MAV_CMD_NORTH_FINDER_HOMED from the ground station)")
             if args.json:
                 print(json_text({"ok": False, "reason": why, "heading_deg": None, "stage": _stage_json(service), "events": events}))
@@ -552,6 +561,12 @@ def _cmd_run(args) -> int:
     finally:
         service.shutdown(service.stop_requested or "done")
         bundle.close()
+
+
+def _home_command(args) -> str:
+    """The `home --at-mark` command for the recordings directory this `run` used (its --out and --config)."""
+    flags = "".join(f" {flag} {shlex.quote(str(v))}" for flag, v in (("--out", args.out), ("--config", args.config)) if v)
+    return f"north-finder home --at-mark{flags}"
 
 
 def _stage_json(service) -> dict:

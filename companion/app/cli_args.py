@@ -73,6 +73,16 @@ def heading_deg(text: str) -> float:
     return wrap_360(number(min_value=-HEADING_LIMIT_DEG, max_value=HEADING_LIMIT_DEG, unit="deg")(text))
 
 
+def path_text(text: str) -> str:
+    """A path (or a profile name): not empty or blank, which the file functions would read as "." (the
+    current directory), and without a NUL character, which no path can hold."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must be a path, got {text!r}")
+    if "\0" in text:
+        raise argparse.ArgumentTypeError(f"a path cannot hold a NUL character, got {text!r}")
+    return text
+
+
 def _float(text: str) -> float:
     try:
         v = float(text)
