@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 import yaml
 
 from companion.storage.calibration_file import load_accel_calibration
@@ -104,8 +105,9 @@ def test_bench_on_the_emulated_drivers_gives_one_row_per_figure_with_margins(tmp
     assert set(rows) == {"sampling loop, CPU per sample", "sampling jitter", "per-dwell statistics, ours",
                          "per-dwell statistics with the paper's Figure 2 chain", "estimator update after lap 2", "peak RSS of this process"}
     for key in ("sampling loop, CPU per sample", "per-dwell statistics, ours", "estimator update after lap 2"):
-        assert float(rows[key]["measured"]) > 0 and rows[key]["margin"].endswith("x")
-    assert float(rows["peak RSS of this process"]["measured"]) > 10
+        r = rows[key]
+        assert type(r["measured"]) is float and r["measured"] > 0 and r["margin"] == pytest.approx(r["budget"] / r["measured"])
+    assert type(rows["peak RSS of this process"]["measured"]) is float and rows["peak RSS of this process"]["measured"] > 10
 
 
 def test_bench_with_the_carousel_times_the_sampler_while_the_stage_turns(tmp_path, capsys):
@@ -116,8 +118,9 @@ def test_bench_with_the_carousel_times_the_sampler_while_the_stage_turns(tmp_pat
     assert main(["bench", "--config", str(path), "--laps", "2", "--json"]) == 0
     rows = {r["what"].split(" (")[0]: r for r in json.loads(capsys.readouterr().out)["rows"]}
     turning = rows["sampling loop while turning, CPU per sample"]
-    assert float(turning["measured"]) > 0 and turning["margin"].endswith("x")
-    assert rows["yaw steps issued while sampling / late by more than a step period"]["measured"] == "4096 / 0"  # a turn out, a turn back
+    assert type(turning["measured"]) is float and turning["measured"] > 0 and turning["margin"] == pytest.approx(turning["budget"] / turning["measured"])
+    assert rows["yaw steps issued while sampling"]["measured"] == 4096  # a turn out, a turn back
+    assert rows["yaw steps late by more than a step period"]["measured"] == 0
 
 
 def test_calibrate_refuses_a_step_too_coarse_for_the_fit_before_moving(tmp_path, capsys):

@@ -62,13 +62,14 @@ def run_bench(rig, accel_model, schedule, pipeline, method: str, latitude_deg: f
     return [
         _row(f"sampling loop, CPU per sample ({rig.kind} rig, {rate:g} Hz, {n} samples in {wall_s:.2f} s wall)",
              cpu_per_sample_s * 1e3, "ms", 1e3 / rate),
-        {"what": "sampling jitter: s.d. / largest deviation of the sample spacing from 1 / rate", "measured": f"{np.std(dev) * 1e3:.3f} / {np.max(np.abs(dev)) * 1e3:.3f}",
-         "unit": "ms", "budget": f"{1e3 / rate:.3g}", "margin": ""},
+        _row("sampling jitter: s.d. of the sample spacing from 1 / rate", float(np.std(dev)) * 1e3, "ms", 1e3 / rate, margin=False),
+        _row("sampling jitter: largest deviation of the sample spacing from 1 / rate", float(np.max(np.abs(dev))) * 1e3, "ms", 1e3 / rate,
+             margin=False),
         _row(f"per-dwell statistics, ours ({n} samples)", ours_s * 1e3, "ms", schedule.dwell_s * 1e3),
         _row(f"per-dwell statistics with the paper's Figure 2 chain ({n} samples)", paper_s * 1e3, "ms", schedule.dwell_s * 1e3),
         _row(f"{update_what}, {len(stats)} dwells)", update_s * 1e3, "ms", lap_dwell_s * 1e3),
         *turning,
-        {"what": "peak RSS of this process", "measured": f"{rss_mb:.0f}", "unit": "MB", "budget": "", "margin": ""},
+        _row("peak RSS of this process", rss_mb, "MB"),
     ]
 
 
@@ -83,8 +84,7 @@ def _placed(one, lap: int, position: int, yaw_deg: float, shift_s: float):
 def _turning_rows(rig, schedule: CarouselSchedule) -> list[dict]:
     """The sampling loop while the yaw stage turns: a leg out and the leg back (the stage ends at its mark)."""
     if not hasattr(rig.imu, "acquire_turning"):
-        return [{"what": "sampling while the yaw stage turns", "measured": "cannot (the IMU has no acquire_turning)", "unit": "",
-                 "budget": "", "margin": ""}]
+        return [_row("sampling while the yaw stage turns", None, "", note="cannot (the IMU has no acquire_turning)")]
     yaw = rig.turntable.yaw
     plan = schedule.plan(yaw.steps_per_rev, rig.imu.sample_rate_hz)
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -105,21 +105,27 @@ def _turning_rows(rig, schedule: CarouselSchedule) -> list[dict]:
     return [
         _row(f"sampling loop while turning, CPU per sample ({schedule.rate_rpm:g} rpm, a step every {plan.step_period_s * 1e3:.2f} ms, "
              f"{n} samples in {wall_s:.2f} s wall)", cpu_per_sample_s * 1e3, "ms", 1e3 / rate),
-        {"what": "yaw steps issued while sampling / late by more than a step period", "measured": f"{issued} / {late}" if counted else "not counted (simulated IMU)",
-         "unit": "steps",
-         "budget": "", "margin": ""},
+        _row("yaw steps issued while sampling", float(issued) if counted else None, "steps", note="" if counted else "not counted (simulated IMU)"),
+        _row("yaw steps late by more than a step period", float(late) if counted else None, "steps", note="" if counted else "not counted (simulated IMU)"),
     ]
 
 
 def format_table(rows: list[dict]) -> str:
+    """The rows as a Markdown table: figures to 3 significant digits, margins as 'Nx'."""
     lines = ["| what | measured | unit | real-time budget | margin |", "|---|---:|---|---:|---:|"]
-    lines += [f"| {r['what']} | {r['measured']} | {r['unit']} | {r['budget']} | {r['margin']} |" for r in rows]
+    for r in rows:
+        measured = r["note"] if r["measured"] is None else f"{r['measured']:.3g}"
+        budget = "" if r["budget"] is None else f"{r['budget']:.3g}"
+        margin = "" if r["margin"] is None else f"{r['margin']:.0f}x"
+        lines.append(f"| {r['what']} | {measured} | {r['unit']} | {budget} | {margin} |")
     return "\n".join(lines)
 
 
-def _row(what: str, measured: float, unit: str, budget: float) -> dict:
-    return {"what": what, "measured": f"{measured:.3g}", "unit": unit, "budget": f"{budget:.3g}",
-            "margin": f"{budget / measured:.0f}x" if measured > 0 else "--"}
+def _row(what: str, measured: float | None, unit: str, budget: float | None = None, *, margin: bool = True, note: str = "") -> dict:
+    """One figure as JSON numbers (`bench --json`): measured and budget in `unit` (null when not measured or
+    no budget applies), margin = budget / measured (null when none applies), note: why nothing was measured."""
+    factor = budget / measured if margin and budget is not None and measured is not None and measured > 0 else None
+    return {"what": what, "measured": measured, "unit": unit, "budget": budget, "margin": factor if margin else None, "note": note}
 
 
 def _median_time(fn, repeats: int = REPEATS) -> float:

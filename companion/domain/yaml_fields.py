@@ -1,6 +1,7 @@
 """Typed reading of YAML mappings: every error names the file and the dotted key."""
 
 import math
+import re
 from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from types import SimpleNamespace
@@ -140,6 +141,32 @@ def safe_load_unique(text: str):
     return yaml.load(text, Loader=UniqueKeyLoader)
 
 
+def yaml_error_text(path, exc: yaml.YAMLError) -> str:
+    """One line for a YAML parse error: `FILE:LINE:COL: not valid YAML: problem (context at LINE:COL)`.
+    PyYAML's own text spans several lines with a quoted excerpt; its marks are 0-based."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else f"{path}"
+    problem = getattr(exc, "problem", None) or (str(exc).splitlines() or [type(exc).__name__])[0]
+    context, context_mark = getattr(exc, "context", None), getattr(exc, "context_mark", None)
+    if context and context_mark is not None:
+        problem += f" ({context} at {context_mark.line + 1}:{context_mark.column + 1})"
+    elif context:
+        problem += f" ({context})"
+    return f"{where}: not valid YAML: {' '.join(str(problem).split())}"
+
+
+YAML_EXPONENT_NUMBER = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+")
+"""A number in exponent notation as YAML 1.2 reads it. PyYAML implements YAML 1.1, whose float needs a dot
+(`1.0e308`), so `1e308` loads as the text '1e308'; Fields.number and vector read it as the number it is."""
+
+
+def _yaml_number(v):
+    """v, or the float a YAML 1.1 string such as '1e308' (YAML_EXPONENT_NUMBER) spells."""
+    if isinstance(v, str) and YAML_EXPONENT_NUMBER.fullmatch(v.strip()):
+        return float(v)
+    return v
+
+
 def load_yaml_mapping(path) -> dict:
     """Load a YAML file whose top level must be a mapping."""
     path = Path(path)
@@ -155,7 +182,7 @@ def load_yaml_mapping(path) -> dict:
     except DuplicateKeyError as exc:
         raise ConfigError(f"{path}: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        raise ConfigError(yaml_error_text(path, exc)) from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -196,9 +223,10 @@ class Fields:
         return Fields(value, self.where, self.key(name))
 
     def number(self, name: str, default=_MISSING, *, min_value=None, max_value=None, positive=False) -> float:
-        v = self.raw(name, default)
+        given = self.raw(name, default)
+        v = _yaml_number(given)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise self.error(name, f"must be a finite number, got {v!r}")
+            raise self.error(name, f"must be a finite number, got {given!r}")
         if positive and v <= 0:
             raise self.error(name, f"must be positive, got {v!r}")
         if min_value is not None and v < min_value:
@@ -233,13 +261,14 @@ class Fields:
 
     def vector(self, name: str, length: int, default=_MISSING, *, min_value=None) -> tuple[float, ...]:
         """A list of `length` finite numbers; a single number is repeated for every axis."""
-        v = self.raw(name, default)
+        v = _yaml_number(self.raw(name, default))
         if isinstance(v, (int, float)) and not isinstance(v, bool):
             v = [v] * length
         if not isinstance(v, (list, tuple)) or len(v) != length:
             raise self.error(name, f"must be a number or a list of {length} numbers, got {v!r}")
         out = []
         for i, x in enumerate(v):
+            x = _yaml_number(x)
             if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
                 raise self.error(name, f"element {i} must be a finite number, got {x!r}")
             if min_value is not None and x < min_value:

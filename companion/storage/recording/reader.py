@@ -41,7 +41,7 @@ from companion.storage.recording.schema import (
     index_out_of_range,
 )
 from companion.domain.ports import ImuBlock
-from companion.domain.yaml_fields import safe_load_unique
+from companion.domain.yaml_fields import safe_load_unique, yaml_error_text
 
 READ_BLOCK_BYTES = 1 << 20
 """Text parsed at a time. np.loadtxt holds a block about five times over while it parses (its tokenizer
@@ -387,13 +387,23 @@ def _line_blocks(path: Path, warnings: list[str], on_progress, state: _ParseStat
                     raise RecordingFormatError(f"{path}: line 1: longer than {MAX_LINE_BYTES} bytes (expected the header line {','.join(state.columns)})")
                 pending = buf
                 continue
+            if nl > MAX_LINE_BYTES:
+                raise RecordingFormatError(f"{path}: line 1: longer than {MAX_LINE_BYTES} bytes (expected the header line {','.join(state.columns)})")
             state.set_header(_text(path, buf[:nl].rstrip(b"\r"), 1))
             header_done, line, buf = True, 2, buf[nl + 1:]
         cut = buf.rfind(b"\n") + 1
         pending = buf[cut:]
+        long_at = _first_long_line(buf[:cut]) if cut else None
+        if long_at is not None:
+            # the lines before it first, so that an earlier error in them is the one reported, whatever the block
+            before = buf[:long_at[0]]
+            if before:
+                yield line, before, long_at[1], False
+            raise RecordingFormatError(f"{path}: line {line + long_at[1]}: longer than {MAX_LINE_BYTES} bytes "
+                                       "(docs/recording-format.md: a samples line is at most that)")
         if len(pending) > MAX_LINE_BYTES:
             at = line + buf.count(b"\n", 0, cut)
-            raise RecordingFormatError(f"{path}: line {at}: longer than {MAX_LINE_BYTES} bytes (no line end)")
+            raise RecordingFormatError(f"{path}: line {at}: longer than {MAX_LINE_BYTES} bytes (docs/recording-format.md: a samples line is at most that)")
         if cut:
             whole = buf[:cut]
             n_lines = whole.count(b"\n")
@@ -410,6 +420,18 @@ def _line_blocks(path: Path, warnings: list[str], on_progress, state: _ParseStat
         warnings.append(f"{path}: line {line} has no line end: a write cut short, dropped")
     if pending or source.truncated:
         yield line, b"", 0, True
+
+
+def _first_long_line(whole: bytes) -> tuple[int, int] | None:
+    """(byte offset, index) of the first line of `whole` (complete lines, each ending in a line end)
+    longer than MAX_LINE_BYTES without its line end, or None; one numpy pass over the line ends."""
+    ends = np.flatnonzero(np.frombuffer(whole, dtype=np.uint8) == 10)
+    lengths = np.diff(ends, prepend=-1) - 1
+    over = np.flatnonzero(lengths > MAX_LINE_BYTES)
+    if not over.size:
+        return None
+    i = int(over[0])
+    return (int(ends[i - 1]) + 1 if i else 0), i
 
 
 class _ByteBlocks:
@@ -507,7 +529,7 @@ def _read_meta(path: Path) -> RecordingMeta:
     try:
         d = safe_load_unique(text)
     except yaml.YAMLError as exc:
-        raise RecordingFormatError(f"{path}: not valid YAML: {exc}") from None
+        raise RecordingFormatError(yaml_error_text(path, exc)) from None
     return RecordingMeta.from_yaml_dict(d, where=str(path))
 
 

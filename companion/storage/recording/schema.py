@@ -192,8 +192,8 @@ class RecordingMeta:
         if d["format"] != FORMAT_NAME:
             raise RecordingFormatError(f"{where}: format is {d['format']!r}, expected {FORMAT_NAME!r}")
         version = d["version"]
-        if isinstance(version, bool) or version not in FORMAT_VERSIONS:
-            raise RecordingFormatError(f"{where}: unsupported version {version!r} (this reader knows versions 1 and 2)")
+        if type(version) is not int or version not in FORMAT_VERSIONS:  # an integer: 1.0 (a float) and true are not versions
+            raise RecordingFormatError(f"{where}: unsupported version {version!r} (this reader knows versions 1 and 2, written as integers)")
         extra = _REQUIRED_V2 if version >= 2 else ()
         missing = [k for k in extra if k not in d]
         if missing:
