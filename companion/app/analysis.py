@@ -100,6 +100,7 @@ def analyze(rec: RecordingSummary, accel_model: AccelTemperatureModel, settings:
         "quality": result.quality,
         "quality_reasons": list(result.quality_reasons),
         "model_check": result.check.to_dict(),
+        "positions_missing": result.to_dict()["positions_missing"],
         "reference_deg": truth,
         "reference_source": truth_source,
         "laps": x.shape[0],

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.northfinding.sensor_health import MAX_PLAUSIBLE_TEMP_C
+
 from companion.domain.units import STANDARD_GRAVITY_MPS2
 
 
@@ -43,8 +45,13 @@ IDENTITY_ACCEL_MODEL = AccelTemperatureModel((0.0,) * 3, (0.0,) * 3, (0.0,) * 3,
 
 
 def correct_acceleration_g(accel_mps2, temp_c, model: AccelTemperatureModel) -> np.ndarray:
-    """Eq. 3: raw S-frame acceleration (n, 3) in m/s^2 and temperature (n,) degC -> corrected (n, 3) in g."""
+    """Eq. 3: raw S-frame acceleration (n, 3) in m/s^2 and temperature (n,) degC -> corrected (n, 3) in g.
+    The linear temperature model is evaluated within +-MAX_PLAUSIBLE_TEMP_C (sensor_health.py): beyond it
+    a temperature is a sensor fault (the dwell's health says so and the methods leave it out), and the
+    model extrapolated there (a 1e5 degC cell) would give a scale <= 0, which is an error of the model only
+    within that range."""
     raw_g = np.asarray(accel_mps2, dtype=float) / STANDARD_GRAVITY_MPS2
+    temp_c = np.clip(np.asarray(temp_c, dtype=float), -MAX_PLAUSIBLE_TEMP_C, MAX_PLAUSIBLE_TEMP_C)
     scale = model.scale(temp_c)
     if np.any(scale <= 0.0):
         raise ValueError("accelerometer scale alpha^r must be positive at every temperature used")
