@@ -662,6 +662,27 @@ def campaign(cases: int, seed: int, first: int = 0, timeout_s: float = 60.0, pro
     return report
 
 
+def merge_reports(paths) -> dict:
+    """The sum of several --json-out reports (chunks of one campaign run side by side or in turn)."""
+    total: dict = {"cases": 0, "seconds": 0.0, "chunks": []}
+    counters = ("by_expectation", "by_kind", "exit_status", "findings_by_rule", "undetectable_answered_ok")
+    for c in counters:
+        total[c] = Counter()
+    findings = []
+    for path in paths:
+        d = json.loads(Path(path).read_text())
+        total["cases"] += d["cases"]
+        total["seconds"] += d["seconds"]
+        total["chunks"].append(str(path))
+        for c in counters:
+            total[c].update(d[c])
+        findings += d["findings"]
+    for c in counters:
+        total[c] = dict(sorted(total[c].items()))
+    total["findings"] = findings
+    return total
+
+
 def main_cli(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--cases", type=int, default=10_000)
@@ -670,7 +691,14 @@ def main_cli(argv=None) -> int:
     p.add_argument("--timeout", type=float, default=60.0, help="watchdog per case, s")
     p.add_argument("--json-out", help="write the report as JSON here")
     p.add_argument("--progress", action="store_true")
+    p.add_argument("--merge", nargs="+", metavar="JSON", help="instead of running: sum these --json-out reports")
     args = p.parse_args(argv)
+    if args.merge:
+        merged = merge_reports(args.merge)
+        print(json.dumps({k: v for k, v in merged.items() if k != "findings"}, indent=1))
+        for f in merged["findings"][:50]:
+            print(f"case {f['case']} [{f['kind']}, {f['expect']}]: {f['what']}\n    argv: {f['argv']}")
+        return 1 if merged["findings"] else 0
     report = campaign(args.cases, args.seed, args.first, args.timeout, args.progress)
     d = report.as_dict()
     if args.json_out:

@@ -202,3 +202,17 @@ def test_analyze_of_a_stuck_gyro_exits_3_as_replay_does_without_runtime_warnings
     assert d["quality"] == "rejected" and d["quality_reasons"][0] == "gyro x is stuck: 0.125 deg/s in every sample of all 34 dwells"
     assert (tmp_path / "an" / "summary.json").is_file()
     assert [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)] == []
+
+
+def test_allan_refusing_a_1e308_accelerometer_cell_names_its_axis_dwell_and_column(recording, tmp_path, capsys):
+    def one_cell(i, row):
+        if i == 450:
+            row["ax_mps2"] = "1e308"
+        return row
+
+    rec = _edited(recording, tmp_path, one_cell)
+    capsys.readouterr()
+    assert main(["allan", str(rec), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"north-finder: error: {rec}: the Allan deviation is not finite at tau = ")
+    assert err.endswith("(axis ax; lap 0 position 2: accelerometer ax_mps2: 1 sample(s) beyond +-157 m/s^2 (+-16 g))\n")

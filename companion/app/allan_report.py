@@ -42,7 +42,9 @@ def allan_report(source, plot_dir: str | None, on_progress: Callable[[float], No
         try:
             curve = sums.axes[name].curve(rate)
         except ValueError as exc:
-            raise RecordingFormatError(f"{src}: {exc}") from None  # the message carries the cause
+            faulty = [(h, q) for h, q in zip(sums.health, dwell_problems(sums.health)) if q]
+            where = f" (axis {name}; lap {faulty[0][0].lap} position {faulty[0][0].position}: {'; '.join(faulty[0][1])})" if faulty else f" (axis {name})"
+            raise RecordingFormatError(f"{src}: {exc}{where}") from None  # the message carries the cause
         f = allan_figures(curve)
         curves[name], figs[name] = (curve.tau_s, curve.adev), f
         axes[name] = {**f.__dict__, "unit": unit, "tau_s": curve.tau_s.tolist(), "adev": curve.adev.tolist()}
