@@ -30,6 +30,9 @@ class PhysicsSource:
         self._t: float | None = None
         self._reading = None
         self._yaw_deg: float | None = None
+        self.motion: tuple[float, float] | None = None
+        """The turning stage's (angle at the interval's middle (deg), mean rate (deg/s)) that the last reading
+        used, None for a still one: the further chips of an emulated array see the same motion."""
 
     def now(self):
         """While the yaw stage turns (the emulated GPIO lines step it between samples, hardware/sampler.py
@@ -44,9 +47,11 @@ class PhysicsSource:
             since = None if self._t is None else t - self._t
             if since is not None and 0.0 < since <= 1.5 * self.sample_period_s and yaw != self._yaw_deg:
                 rate = (yaw - self._yaw_deg) / (t - self._t)
-                block = self.world.readings(np.array([t]), self.sample_period_s, yaw_deg=np.array([0.5 * (yaw + self._yaw_deg)]),
+                self.motion = (0.5 * (yaw + self._yaw_deg), rate)
+                block = self.world.readings(np.array([t]), self.sample_period_s, yaw_deg=np.array([self.motion[0]]),
                                             table_rate_dps=np.array([rate]))
             else:
+                self.motion = None
                 block = self.world.readings(np.array([t]), self.sample_period_s)
             self._reading = (block.gyro_dps[0], block.accel_mps2[0], float(block.temp_c[0]))
             self._t, self._yaw_deg = t, yaw

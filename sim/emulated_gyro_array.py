@@ -25,17 +25,25 @@ from companion.domain.ports import ImuBlock
 from sim.emulated_devices import PhysicsSource
 from sim.noise_profile import GyroNoise
 from sim.sensor_noise import SensorNoise
+from sim.turning_stage import TurningLeg, sampled_motion
 from sim.world import SimWorld
 
 CHIP_SEED_TAG = 4242
 """Second word of each further chip's seed sequence, so its draws never coincide with the world's streams."""
 
 
-def true_rates(world: SimWorld, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def true_rates(world: SimWorld, t: np.ndarray, yaw_deg: np.ndarray | None = None,
+               table_rate_dps: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The error-free S-frame rotation rate (deg/s, (n, 3)), gravity direction (g, (n, 3)) and board
-    temperature (degC, (n,)) at times t: what every chip on the board senses, before its own errors."""
+    temperature (degC, (n,)) at times t: what every chip on the board senses, before its own errors.
+    yaw_deg, table_rate_dps (n,): while the yaw stage turns, its true angle at each sample interval's
+    middle and its mean rate over the interval (sim/turning_stage.py sampled_motion), the motion chip 0's
+    reading used (SimWorld.readings); None: the stage stands."""
     t = np.asarray(t, dtype=float)
-    g_s, w_s = world.still_frames(t)
+    if yaw_deg is None:
+        g_s, w_s = world.still_frames(t)
+    else:
+        g_s, w_s = world._turning_frames(t, np.asarray(yaw_deg, dtype=float), np.asarray(table_rate_dps, dtype=float))
     return w_s, g_s, world.temperature.temp_c(t)
 
 
@@ -77,8 +85,9 @@ class ChipModel:
         truth = self.world.temperature.temp_c(t)
         return truth + self.errors.rng.standard_normal(t.shape[0]) * self.world.profile.temperature_sensor_noise_c
 
-    def gyro_dps(self, t: np.ndarray, dt: float) -> np.ndarray:
-        w_s, g_s, temp = true_rates(self.world, t)
+    def gyro_dps(self, t: np.ndarray, dt: float, yaw_deg: np.ndarray | None = None, table_rate_dps: np.ndarray | None = None) -> np.ndarray:
+        """yaw_deg, table_rate_dps: the turning stage's motion at each sample (true_rates), None when still."""
+        w_s, g_s, temp = true_rates(self.world, t, yaw_deg, table_rate_dps)
         e = self.errors
         g = self.world.profile.gyro
         out = w_s @ e.matrix.T + e.bias_dps + np.outer(temp - self.world.scenario.gyro_reference_temp_c, e.temp_coefficient_dps_per_c)
@@ -107,7 +116,9 @@ class ChipPhysicsSource:
         if t != self._t:
             _, accel_s, _ = self.board.now()
             at = np.array([t])
-            self._reading = (self.model.gyro_dps(at, self.board.sample_period_s)[0], accel_s, float(self.model.temperature_c(at)[0]))
+            motion = self.board.motion  # the turning stage as chip 0's reading saw it (None: still)
+            yaw, rate = (None, None) if motion is None else (np.array([motion[0]]), np.array([motion[1]]))
+            self._reading = (self.model.gyro_dps(at, self.board.sample_period_s, yaw, rate)[0], accel_s, float(self.model.temperature_c(at)[0]))
             self._t = t
         return self._reading
 
@@ -123,6 +134,10 @@ class SimArrayImu:
         self.sample_rate_hz = world.scenario.sample_rate_hz
         self.chips = [ChipModel(world, k) for k in range(1, int(gyro_count))]
 
+    @property
+    def gyro_count(self) -> int:
+        return 1 + len(self.chips)
+
     def acquire(self, n_samples: int) -> ImuBlock:
         n = int(n_samples)
         if n < 1:
@@ -130,10 +145,33 @@ class SimArrayImu:
         dt = 1.0 / self.sample_rate_hz
         t = self.world.clock.monotonic_s() + dt * np.arange(1, n + 1)
         block = self.world.readings(t, dt)
-        gyros = [block.gyro_dps] + [c.gyro_dps(t, dt) for c in self.chips]
-        temps = [block.temp_c] + [c.temperature_c(t) for c in self.chips]
         self.world.clock.sleep_s(n * dt)
+        return self._with_chips(block, dt)
+
+    def acquire_turning(self, n_samples: int, yaw, steps: int, step_period_s: float) -> tuple[ImuBlock, np.ndarray]:
+        """The carousel's TurningImu port (procedure/carousel.py): chip 0 is SimWorld.acquire_turning's (the
+        world's own yaw stepper turns, as sim/world.py SimImu), and every further chip reads the same
+        motion of the stage at the same times: the leg's angle at each sample interval's middle and its
+        mean rate over the interval (sim/turning_stage.py), from the stage's state before the leg, so every
+        chip sees the table rate and the turning attitude, each through its own errors."""
+        n, total, period = int(n_samples), int(steps), float(step_period_s)
+        if n < 1 or total == 0:
+            raise ValueError(f"a turning acquisition needs samples and steps, got n={n_samples!r}, steps={steps!r}")
+        w = self.world
+        dt = 1.0 / self.sample_rate_hz
+        t0 = w.clock.monotonic_s()
+        leg = TurningLeg(t0, total, period, float(w.yaw.motor_steps), float(w.yaw.output_steps))
+        t = t0 + dt * np.arange(1, n + 1)
+        yaw_deg, rate_dps = sampled_motion(leg, w.turning_spec, t, dt)
+        block, issued = w.acquire_turning(n, self.sample_rate_hz, total, period)
+        return self._with_chips(block, dt, yaw_deg, rate_dps), issued
+
+    def _with_chips(self, block: ImuBlock, dt: float, yaw_deg: np.ndarray | None = None, rate_dps: np.ndarray | None = None) -> ImuBlock:
+        """Chip 0's block with the further chips read at its times (the stage's motion when it turned)."""
         if not self.chips:
             return block
+        t = block.t_s
+        gyros = [block.gyro_dps] + [c.gyro_dps(t, dt, yaw_deg, rate_dps) for c in self.chips]
+        temps = [block.temp_c] + [c.temperature_c(t) for c in self.chips]
         return ImuBlock(t_s=t, gyro_dps=block.gyro_dps, accel_mps2=block.accel_mps2, temp_c=block.temp_c,
                         array_gyro_dps=np.stack(gyros, axis=1), array_temp_c=np.stack(temps, axis=1))

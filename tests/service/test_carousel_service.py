@@ -173,6 +173,23 @@ def test_a_gyro_array_keeps_every_chip_through_the_services_chunks(tmp_path):
         b.close()
 
 
+def test_a_gyro_array_carousel_runs_through_the_service_with_every_chip_seeing_the_table_rate(tmp_path):
+    b = bundle(tmp_path, procedure={"schedule": "carousel", "laps": 2}, edit=_carousel, simulation={"gyro_count": 4})
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=2))
+        serve_until(b, finished)
+        out = b.service.outcomes[-1]
+        assert out.ok and out.accepted, out.reason
+        dwells = read_recording(out.recording).dwells()
+        assert len(dwells) == 4
+        for d in dwells:  # each chip reads the signed 48 deg/s of 8 rpm (its own scale factor and bias on it)
+            direction = np.sign(d.yaw_track_deg[-1] - d.yaw_track_deg[0])
+            z = np.median(d.block.array_gyro_dps[:, :, 2], axis=0)
+            assert z.shape == (4,) and np.all(np.abs(z - direction * 48.0) < 1.0), z
+    finally:
+        b.close()
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "known bug, found at the merge (2026-12-21): with the carousel estimator's half-sample shift of the tagged yaw "
     "(carousel.py: a v2 row's time ends its interval), a carousel recorded through the service's chunked turning "
