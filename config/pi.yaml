@@ -41,6 +41,7 @@ service:
   autopilot: ardupilot
   mount_yaw_offset_deg: 0.0    # measure it: turntable home x axis from the vehicle x axis, clockwise
   inject_degraded: false       # true: also inject a heading the model check calls degraded, with its inflated sigma
+  inject_below_sigma_deg: null # deg: after each lap inject the run's ok estimate once its sigma is below this (provisional); null = final only
   stage_uncertainty:           # adds to the estimator's sigma for the vehicle heading (docs/service.md)
     backlash_residual_sd_deg: 0.09 # half a yaw step: what varies of the 28BYJ-48's backlash from stop to stop (assumed; measure it)
     home_repeatability_sd_deg: 0.5 # the operator's eye on the yaw-0 mark (no home switch)

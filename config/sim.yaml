@@ -41,6 +41,7 @@ service:                       # the companion service (docs/service.md)
   autopilot: ardupilot         # ardupilot (VISION_POSITION_ESTIMATE) or px4
   mount_yaw_offset_deg: 0.0    # turntable home x axis from the vehicle x axis, clockwise
   inject_degraded: false       # true: also inject a heading the model check calls degraded, with its inflated sigma
+  inject_below_sigma_deg: null # deg: after each lap inject the run's ok estimate once its sigma is below this (provisional); null = final only
   stage_uncertainty:           # adds to the estimator's sigma for the vehicle heading (docs/service.md)
     backlash_residual_sd_deg: 0.0  # the simulated gear train's backlash is the same at every stop
     home_repeatability_sd_deg: 0.0 # the simulated stage starts, and is homed, exactly at its mark

@@ -49,7 +49,10 @@ class StopRule:
     def __init__(self, method: str, latitude_deg: float, accel_model: AccelTemperatureModel, collector: StatsCollector, clock: Clock,
                  max_laps: int, target_sigma_deg: float | None = None, time_limit_s: float | None = None, on_decision=None,
                  sensors: dict | None = None, bias_epochs_s: tuple[float, ...] = (), pipeline: PaperPipelineParams = PaperPipelineParams(),
-                 compute: Callable[[Callable[[], HeadingResult]], HeadingResult] | None = None):
+                 compute: Callable[[Callable[[], HeadingResult]], HeadingResult] | None = None, estimate_each_lap: bool = False):
+        """estimate_each_lap: estimate after every lap even without a target sigma (the service's anytime
+        injection reads each lap's estimate from the decision)."""
+        self.estimate_each_lap = estimate_each_lap
         self.compute = compute if compute is not None else (lambda work: work())
         self.sensors = sensors
         self.pipeline = pipeline
@@ -67,7 +70,7 @@ class StopRule:
         sigma: float | None = None
         quality = "none"
         reasons: tuple[str, ...] = ()
-        if self.target_sigma_deg is not None:
+        if self.target_sigma_deg is not None or self.estimate_each_lap:
             try:
                 dwells = tuple(self.collector.dwells)
                 r = self.compute(lambda: estimate_heading(self.method, dwells, self.latitude_deg, self.accel_model, self.pipeline,

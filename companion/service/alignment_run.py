@@ -38,7 +38,7 @@ from companion.mavlink import commands as cmd
 from companion.service.run_context import RunContext
 from companion.service.run_journal import RunJournal
 from companion.service.service_status import (DwellMeasured, EstimateJudged, HeadingReady, LapDecided, Leveled, ProgressChanged,
-                                              RunFailed, StageLost, StateChanged)
+                                              ProvisionalHeading, RunFailed, StageLost, StateChanged)
 from companion.service.stage_homing import StageHoming
 from companion.service.states import ServiceState
 
@@ -82,6 +82,8 @@ class AlignmentRun:
         self.progress: RunProgress | None = None
         self.stop: StopRule | None = None
         self.out: Path | None = None
+        self.provisional_sigma_deg: float | None = None
+        """The sigma of the provisional heading this run injected last (anytime injection), None before one."""
 
     # ---- the run -------------------------------------------------------------------------------
     def run(self) -> AlignmentOutcome:
@@ -110,7 +112,8 @@ class AlignmentRun:
                                     self.laps * self.schedule.positions_per_lap)
         self.stop = StopRule(self.method, latitude, s.accel_model, self.collector, s.clock, self.laps, self.target, self.limit,
                              self._decided, sensors=s.rig.sensors, bias_epochs_s=epochs, pipeline=s.config.pipeline,
-                             compute=lambda work: run_responsive(work, s.checkpoint.checkpoint))
+                             compute=lambda work: run_responsive(work, s.checkpoint.checkpoint),
+                             estimate_each_lap=s.settings.inject_below_sigma_deg is not None)
         self.stop.started_s -= base_acquisition_s
 
         def after_position(lap, position, block):
@@ -197,13 +200,9 @@ class AlignmentRun:
             return self.failed(f"heading degraded, not injected (service.inject_degraded is false): {'; '.join(result.quality_reasons)}",
                                cmd.MAV_RESULT_FAILED, result)
         vehicle_heading = wrap_360(result.heading_deg - p.mount_yaw_deg)
-        level_laps = {d.lap for d in dwells if self.schedule.tilt_steps_for_lap(d.lap) == (0, 0)}
-        su = s.settings.stage_uncertainty
-        stage = StageUncertainty(su.backlash_residual_sd_deg, self.homing.repeatability_sd_deg, su.mount_offset_sd_deg)
-        parts = sigma_parts_deg(result.sigma_deg, s.stages.turntable.yaw.steps_per_rev, stage)
+        parts = self._sigma_parts(result.sigma_deg)
         sigma = parts["total"]
-        s.injector.new_heading(vehicle_heading, sigma, vertical_rate_offset(dwells, level_laps), s.clock.monotonic_s(),
-                               result.quality)
+        s.injector.new_heading(vehicle_heading, sigma, self._carry_offset(dwells), s.clock.monotonic_s(), result.quality, kind="final")
         s.report(HeadingReady(vehicle_heading, sigma, result.quality, tuple(result.quality_reasons)))
         assert self.stop is not None
         reason = self.stop.last.reason if self.stop.last else ""
@@ -212,9 +211,43 @@ class AlignmentRun:
         truth = None if t is None else wrap_360(t - p.mount_yaw_deg)
         return AlignmentOutcome(True, vehicle_heading, sigma, result, reason, self.out, truth_heading_deg=truth, sigma_parts_deg=parts)
 
+    def _sigma_parts(self, sigma_deg: float) -> dict:
+        """The estimate's sigma with the stage's own parts (stage_uncertainty.py): what the autopilot gets."""
+        su = self.s.settings.stage_uncertainty
+        stage = StageUncertainty(su.backlash_residual_sd_deg, self.homing.repeatability_sd_deg, su.mount_offset_sd_deg)
+        return sigma_parts_deg(sigma_deg, self.s.stages.turntable.yaw.steps_per_rev, stage)
+
+    def _carry_offset(self, dwells):
+        """The turntable gyro's vertical-rate offset for carrying the heading after the run (the level laps)."""
+        level_laps = {d.lap for d in dwells if self.schedule.tilt_steps_for_lap(d.lap) == (0, 0)}
+        return vertical_rate_offset(dwells, level_laps)
+
+    def _provisional(self, d) -> None:
+        """Anytime injection (service.inject_below_sigma_deg): a lap's decision that does not end the run,
+        with an `ok` estimate whose sigma (the stage's parts with it) is below the setting and below the
+        last provisional one's, goes to the injector as a provisional heading, held while the turntable
+        turns (the vehicle must stay still: a move drops it). Never a degraded or rejected estimate, never
+        the last lap's (the run's end makes the final one from the whole recording)."""
+        s = self.s
+        below = s.settings.inject_below_sigma_deg
+        if below is None or d.stop or d.quality != "ok" or d.heading_deg is None or d.sigma_deg is None:
+            return
+        sigma = self._sigma_parts(d.sigma_deg)["total"]
+        if not sigma < below or (self.provisional_sigma_deg is not None and not sigma < self.provisional_sigma_deg):
+            return
+        heading = wrap_360(d.heading_deg - s.params().mount_yaw_deg)
+        now = s.clock.monotonic_s()
+        s.injector.new_heading(heading, sigma, self._carry_offset(tuple(self.collector.dwells)), now, d.quality, kind="provisional")
+        s.injector.hold(now)
+        self.provisional_sigma_deg = sigma
+        s.report(ProvisionalHeading(heading, sigma, d.laps_done))
+
     def failed(self, reason: str, result: int, estimate=None) -> AlignmentOutcome:
         """The run ends without a heading for the autopilot; `estimate`, when there was one, is kept for the
-        report (its verdict says why it was not used)."""
+        report (its verdict says why it was not used). A provisional heading this run injected is dropped:
+        the run did not confirm it."""
+        if self.provisional_sigma_deg is not None and self.s.injector.kind == "provisional":
+            self.s.injector.drop(f"the run that gave the provisional heading ended without a final one ({reason})")
         self.s.report(RunFailed(reason, result))
         return AlignmentOutcome(False, None, None, estimate, reason, self.out)
 
@@ -255,6 +288,7 @@ class AlignmentRun:
             self.s.say(MAV_SEVERITY_INFO, f"NF: lap {d.laps_done}: {d.heading_deg:.1f} +- {d.sigma_deg:.2f} deg ({d.quality})")
         elif d.quality == "rejected" and d.quality_reasons:
             self.s.say(MAV_SEVERITY_WARNING, f"NF: lap {d.laps_done} rejected: {d.quality_reasons[0]}")
+        self._provisional(d)
 
     def update_progress(self) -> None:
         """The run's progress from the stop rule's expected time (procedure/stop_rule.py RunProgress)."""

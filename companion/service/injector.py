@@ -50,6 +50,9 @@ class Injector:
         self.carried: CarriedHeading | None = None
         self.quality = "none"
         """The model check's verdict on the alignment the carried heading came from."""
+        self.kind = "none"
+        """What the carried heading is: "final" (a run's end), "provisional" (a run's estimate after a lap,
+        while it goes on refining: service.inject_below_sigma_deg) or "none" (no heading)."""
         self.reset_counter = 0
         self.ekf_has_our_yaw = False
         self.px4_command_ok: bool | None = None
@@ -64,10 +67,15 @@ class Injector:
         return self.link.mav
 
     # ---- the heading --------------------------------------------------------------------------
-    def new_heading(self, heading_deg: float, sigma_deg: float, offset: VerticalRateOffset, now: float, quality: str) -> None:
+    def new_heading(self, heading_deg: float, sigma_deg: float, offset: VerticalRateOffset, now: float, quality: str,
+                    kind: str = "final") -> None:
+        """kind: "final" or "provisional" (a run still refining it; the run holds it, as the turntable turns)."""
+        if kind not in ("final", "provisional"):
+            raise ValueError(f"a heading is final or provisional, got {kind!r}")
         replacing = self.ekf_has_our_yaw
         self.carried = CarriedHeading(heading_deg, sigma_deg, now, offset, last_t_s=now)
         self.quality = quality
+        self.kind = kind
         self.reset_counter += 1
         self.held_since_s = None
         self.lost_reason = ""
@@ -100,6 +108,7 @@ class Injector:
         if self.carried is None:
             return
         self.carried = None
+        self.kind = "none"
         self.confirm = None
         self.lost_reason = why
         self.say(MAV_SEVERITY_ERROR, f"NF: heading dropped: {why}; injection stopped")

@@ -51,8 +51,8 @@ from companion.service.params import ServiceParams
 from companion.service.resume import Resumer
 from companion.service.run_context import RunContext
 from companion.service.safety_gate import SafetyGate
-from companion.service.service_status import (DwellMeasured, EstimateJudged, HeadingReady, LapDecided, Leveled, ProgressChanged, RunEvent,
-                                              RunFailed, ServiceStatus, StageLost, StateChanged)
+from companion.service.service_status import (DwellMeasured, EstimateJudged, HeadingReady, LapDecided, Leveled, ProgressChanged,
+                                              ProvisionalHeading, RunEvent, RunFailed, ServiceStatus, StageLost, StateChanged)
 from companion.service.service_turntable import ServiceTurntable
 from companion.service.settings import ServiceSettings
 from companion.service.stage_homing import StageHoming
@@ -199,7 +199,10 @@ class NorthFinderService:
     # ---- the service's state: one value, written here only ---------------------------------------
     @property
     def status(self) -> ServiceStatus:
-        """The service now (service_status.py); replaced whole by `_apply`, read by everything else."""
+        """The service now (service_status.py); replaced whole by `_apply`, read by everything else. Its
+        heading_kind is the injector's, now (a dropped heading is "none" at once)."""
+        if self._status.heading_kind != self.injector.kind:
+            self._status = replace(self._status, heading_kind=self.injector.kind)
         return self._status
 
     @property
@@ -257,9 +260,13 @@ class NorthFinderService:
             self.set_state(ServiceState.INJECTING if self.params.inject else ServiceState.IDLE)
             self._status = replace(self._status, progress=100)
             self._ack(cmd.MAV_RESULT_ACCEPTED, 100, int(round(e.heading_deg * 100)))
-            self.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {e.heading_deg:.2f} +- {e.sigma_deg:.2f} deg ({e.quality})")
+            final = ", final" if self.settings.inject_below_sigma_deg is not None else ""  # anytime: say which it is
+            self.statustext(MAV_SEVERITY_NOTICE, f"NF: heading {e.heading_deg:.2f} +- {e.sigma_deg:.2f} deg ({e.quality}){final}")
             if e.quality == "degraded":
                 self.statustext(MAV_SEVERITY_WARNING, f"NF: degraded: {e.reasons[0]}")
+        elif isinstance(e, ProvisionalHeading):
+            self.statustext(MAV_SEVERITY_NOTICE, f"NF: provisional heading {e.heading_deg:.2f} +- {e.sigma_deg:.2f} deg after lap {e.laps_done} "
+                                                 f"(ok; refining)")
         elif isinstance(e, RunFailed):
             self.set_state(ServiceState.FAILED if self.stage.known else ServiceState.STAGE_UNKNOWN)
             self._ack(e.result, self._status.progress)
@@ -319,6 +326,11 @@ class NorthFinderService:
         return len(self.outcomes) >= count and self.injector.confirm is None
 
     def _confirmed(self, accepted: bool, detail: str) -> None:
+        """The acceptance check of the injected heading ended: a final heading's belongs to the run that made
+        it (the last outcome); a provisional one's to a run still going, which has no outcome yet."""
+        if self.injector.kind == "provisional":
+            self.event(f"provisional heading: {detail}")
+            return
         if self.outcomes:
             self.outcomes[-1] = replace(self.outcomes[-1], accepted=accepted, acceptance_detail=detail)
         self.event(detail)

@@ -22,7 +22,9 @@ class ServiceStatus:
     starts, 100 after a heading); laps_done: laps the stop rule has decided on; quality: the model check's
     verdict on the run's latest estimate ("none" before one); tilt_deg: (roll, pitch) after leveling;
     temp_c: the last dwell's mean temperature; run_id: the run's recording directory name (None outside a
-    run); running: a run or a homing search is under way."""
+    run); running: a run or a homing search is under way; heading_kind: what the injector holds, "final" (a
+    run's end), "provisional" (a run's estimate after a lap while it refines, service.inject_below_sigma_deg)
+    or "none"."""
 
     state: ServiceState = ServiceState.IDLE
     running: bool = False
@@ -32,6 +34,7 @@ class ServiceStatus:
     tilt_deg: tuple[float, float] | None = None
     temp_c: float | None = None
     run_id: str | None = None
+    heading_kind: str = "none"
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,17 @@ class HeadingReady:
 
 
 @dataclass(frozen=True)
+class ProvisionalHeading:
+    """Anytime injection (service.inject_below_sigma_deg): after lap `laps_done` the run's `ok` estimate, a
+    vehicle heading (deg) with its sigma, went to the injector as provisional; the run goes on refining.
+    The loop says so (STATUSTEXT "NF: provisional heading ...")."""
+
+    heading_deg: float
+    sigma_deg: float
+    laps_done: int
+
+
+@dataclass(frozen=True)
 class RunFailed:
     """The run ends without a heading: the loop moves to failed (stage_unknown when the stage is lost),
     acks the start with `result` (a MAV_RESULT), says `reason`, sends the status and ends the run's tlog."""
@@ -103,4 +117,5 @@ class StageLost:
     why: str
 
 
-RunEvent = StateChanged | ProgressChanged | LapDecided | DwellMeasured | Leveled | EstimateJudged | HeadingReady | RunFailed | StageLost
+RunEvent = (StateChanged | ProgressChanged | LapDecided | DwellMeasured | Leveled | EstimateJudged | HeadingReady | ProvisionalHeading | RunFailed
+            | StageLost)

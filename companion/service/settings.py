@@ -30,6 +30,7 @@ INJECTION_RATE = FieldSpec("injection_rate_hz", float, 10.0, low=4.0, high=50.0,
 CONFIRM_TIMEOUT = FieldSpec("timeout_s", float, 30.0, low=0.0, low_open=True, unit="s")
 CONFIRM_TOLERANCE = FieldSpec("tolerance_deg", float, 1.0, low=0.0, low_open=True, unit="deg")
 INJECT_DEGRADED = FieldSpec("inject_degraded", bool, False)
+INJECT_BELOW_SIGMA = FieldSpec("inject_below_sigma_deg", float, None, low=0.0, low_open=True, high=180.0, unit="deg")
 RESUME_MAX_GAP = FieldSpec("max_gap_s", float, 1800.0, low=0.0, unit="s")
 RESUME_TILT_TOLERANCE = FieldSpec("tilt_tolerance_deg", float, 0.2, low=0.0, low_open=True, unit="deg")
 RESUME_YAW_TOLERANCE = FieldSpec("yaw_tolerance_deg", float, 2.0, low=0.0, low_open=True, unit="deg")
@@ -61,6 +62,10 @@ class ServiceSettings:
     inject: bool
     exit_after_alignment: bool
     inject_degraded: bool = INJECT_DEGRADED.default
+    inject_below_sigma_deg: float | None = None
+    """Anytime injection (alignment_run.py): after each lap the run's `ok` estimate is injected as a
+    provisional heading once its sigma (with the stage's parts) is below this, each better one again, until
+    the stop rule ends the run with the final heading; None: only the final heading is injected."""
     resume_max_gap_s: float = RESUME_MAX_GAP.default
     resume_tilt_tolerance_deg: float = RESUME_TILT_TOLERANCE.default
     resume_yaw_tolerance_deg: float = RESUME_YAW_TOLERANCE.default
@@ -122,6 +127,7 @@ def service_settings_from_fields(f: Fields) -> ServiceSettings:
         inject=INJECT.read(f),
         exit_after_alignment=f.boolean("exit_after_alignment", link == "sim"),
         inject_degraded=INJECT_DEGRADED.read(f),
+        inject_below_sigma_deg=None if f.raw(INJECT_BELOW_SIGMA.name, None) is None else INJECT_BELOW_SIGMA.read(f),
         resume_max_gap_s=RESUME_MAX_GAP.read(rs),
         resume_tilt_tolerance_deg=RESUME_TILT_TOLERANCE.read(rs),
         resume_yaw_tolerance_deg=RESUME_YAW_TOLERANCE.read(rs),

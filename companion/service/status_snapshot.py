@@ -179,7 +179,8 @@ class StatusSnapshots:
                 "sigma_deg": _num(inj.sigma_deg(now)) if carried is not None else None,
                 "enabled": bool(s.params.inject), "confirming": inj.confirm is not None,
                 "accepted": None if last is None else last.accepted, "detail": "" if last is None else last.acceptance_detail,
-                "ekf_error_deg": _num(inj.ekf_error_deg()), "lost_reason": inj.lost_reason}
+                "ekf_error_deg": _num(inj.ekf_error_deg()), "lost_reason": inj.lost_reason,
+                "heading_kind": inj.kind}  # "final", "provisional" (a run still refining it: anytime injection) or "none"
 
     def _runs_list(self) -> list[dict]:
         """The newest RUNS_LISTED runs under the recordings directory (their journals), with this session's
