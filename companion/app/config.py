@@ -12,6 +12,7 @@ from companion.domain.exceptions import ConfigError
 from companion.domain.live_settings import LAPS, METHOD, TARGET_SIGMA, TIME_LIMIT
 from companion.northfinding.earth_rate import latitude_problem
 from companion.northfinding.position_pipeline import PIPELINE_FIELDS, PaperPipelineParams
+from companion.procedure.schedule_by_part import schedule_for_part
 from companion.procedure.carousel import DEFAULT_LEG_TURNS, DEFAULT_RATE_RPM, DEFAULT_WRAP_LIMIT_TURNS, MAX_RATE_RPM, carousel_schedule
 from companion.procedure.turntable import RELEASE_COILS, SETTLE, YAW_APPROACH_STEPS
 from companion.procedure.schedule import (
@@ -96,7 +97,19 @@ def load_config(path: str | Path | None = None) -> ServiceConfig:
             raise site.error("latitude_deg", problem)
     site.reject_unknown()
     pr = root.section("procedure")
-    schedule_name = pr.text("schedule", choices=SCHEDULES)
+    hardware = root.text("hardware", choices=HARDWARE)
+    simulation: SimScenario | None = None
+    rig: RigSettings | None = None
+    if hardware in ("sim", "emulated"):
+        assert latitude is not None  # site.latitude_deg may be null with hardware pi only (above)
+        simulation = scenario_from_fields(root.section("simulation"), latitude)
+    else:
+        root.raw("simulation", None)
+    if hardware in ("emulated", "pi"):
+        rig = rig_settings_from_fields(root.section("pi"))
+    else:
+        root.raw("pi", None)
+    schedule_name = _schedule_name(pr, simulation, rig)
     if schedule_name == "paper":
         schedule = paper_schedule(pr.number("dwell_s", PAPER_DWELL_S, positive=True))
     elif schedule_name == "carousel":
@@ -115,22 +128,10 @@ def load_config(path: str | Path | None = None) -> ServiceConfig:
     settle_s, release_coils, approach = SETTLE.read(pr), RELEASE_COILS.read(pr), YAW_APPROACH_STEPS.read(pr)
     target_sigma, time_limit = TARGET_SIGMA.read(pr), TIME_LIMIT.read(pr)
     pr.reject_unknown()
-    hardware = root.text("hardware", choices=HARDWARE)
     pipeline = _pipeline(root.section("pipeline", {}))
     calib = root.raw("accel_calibration", None)
     if calib is not None and not isinstance(calib, str):
         raise root.error("accel_calibration", f"must be a file path or null, got {calib!r}")
-    simulation: SimScenario | None = None
-    rig: RigSettings | None = None
-    if hardware in ("sim", "emulated"):
-        assert latitude is not None  # site.latitude_deg may be null with hardware pi only (above)
-        simulation = scenario_from_fields(root.section("simulation"), latitude)
-    else:
-        root.raw("simulation", None)
-    if hardware in ("emulated", "pi"):
-        rig = rig_settings_from_fields(root.section("pi"))
-    else:
-        root.raw("pi", None)
     if schedule is None:
         schedule = _schedule_from_the_gyro(pr, hardware, simulation, rig)
     procedure = ProcedureConfig(laps=laps, schedule=schedule, method=method, settle_s=settle_s, release_coils_when_dwelling=release_coils,
@@ -164,6 +165,29 @@ def load_config(path: str | Path | None = None) -> ServiceConfig:
     )
     root.reject_unknown()
     return config
+
+
+def _schedule_name(pr: Fields, simulation: SimScenario | None, rig: RigSettings | None) -> str:
+    """procedure.schedule, or, when it is not set, the one the benchmark found best for the configured gyro
+    (procedure/schedule_by_part.py; docs/estimator.md): the rig's part (pi.gyro.part) when there is a rig,
+    else the simulated unit's noise profile."""
+    if pr.raw("schedule", None) is not None:
+        return pr.text("schedule", choices=SCHEDULES)
+    if rig is not None:
+        part, where = rig.gyro.part, f"pi.gyro.part {rig.gyro.part}"
+    elif simulation is not None:
+        part = load_noise_profile(simulation.profile).name
+        where = f"simulation.profile {part}"
+    else:
+        raise pr.error("schedule", f"must be one of {', '.join(SCHEDULES)}: there is no gyro part to choose it from")
+    name = schedule_for_part(part)
+    if name is None:
+        raise pr.error("schedule", f"not set, and {where} has no default schedule (procedure/schedule_by_part.py): "
+                                   f"set it to one of {', '.join(SCHEDULES)}")
+    if name != "ordered" and pr.has("schedule_noise"):
+        raise pr.error("schedule", f"not set, so {where} gives the {name} schedule, but schedule_noise is the ordered schedule's: "
+                                   f"set schedule: ordered, or remove schedule_noise")
+    return name
 
 
 def _carousel(f: Fields) -> Schedule:
