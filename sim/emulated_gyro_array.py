@@ -25,7 +25,6 @@ from companion.domain.ports import ImuBlock
 from sim.emulated_devices import PhysicsSource
 from sim.noise_profile import GyroNoise
 from sim.sensor_noise import SensorNoise
-from sim.turning_stage import TurningLeg, sampled_motion
 from sim.world import SimWorld
 
 CHIP_SEED_TAG = 4242
@@ -148,22 +147,22 @@ class SimArrayImu:
         self.world.clock.sleep_s(n * dt)
         return self._with_chips(block, dt)
 
-    def acquire_turning(self, n_samples: int, yaw, steps: int, step_period_s: float) -> tuple[ImuBlock, np.ndarray]:
+    def acquire_turning(self, n_samples: int, yaw, steps: int, step_period_s: float,
+                        first_step_at_s: float | None = None) -> tuple[ImuBlock, np.ndarray]:
         """The carousel's TurningImu port (procedure/carousel.py): chip 0 is SimWorld.acquire_turning's (the
         world's own yaw stepper turns, as sim/world.py SimImu), and every further chip reads the same
         motion of the stage at the same times: the leg's angle at each sample interval's middle and its
-        mean rate over the interval (sim/turning_stage.py), from the stage's state before the leg, so every
-        chip sees the table rate and the turning attitude, each through its own errors."""
+        mean rate over the interval (sim/turning_stage.py; SimWorld.last_turning_motion), so every
+        chip sees the table rate and the turning attitude, each through its own errors. first_step_at_s: a
+        chunk of a leg (SimWorld.acquire_turning)."""
         n, total, period = int(n_samples), int(steps), float(step_period_s)
         if n < 1 or total == 0:
             raise ValueError(f"a turning acquisition needs samples and steps, got n={n_samples!r}, steps={steps!r}")
         w = self.world
         dt = 1.0 / self.sample_rate_hz
-        t0 = w.clock.monotonic_s()
-        leg = TurningLeg(t0, total, period, float(w.yaw.motor_steps), float(w.yaw.output_steps))
-        t = t0 + dt * np.arange(1, n + 1)
-        yaw_deg, rate_dps = sampled_motion(leg, w.turning_spec, t, dt)
-        block, issued = w.acquire_turning(n, self.sample_rate_hz, total, period)
+        block, issued = w.acquire_turning(n, self.sample_rate_hz, total, period, first_step_at_s)
+        assert w.last_turning_motion is not None
+        yaw_deg, rate_dps = w.last_turning_motion
         return self._with_chips(block, dt, yaw_deg, rate_dps), issued
 
     def _with_chips(self, block: ImuBlock, dt: float, yaw_deg: np.ndarray | None = None, rate_dps: np.ndarray | None = None) -> ImuBlock:

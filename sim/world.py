@@ -87,6 +87,11 @@ class SimWorld:
             speed_ripple_fraction=scenario.yaw_speed_ripple_fraction, ripple_phase_deg=scenario.yaw_ripple_phase_deg,
             step_transition_fraction=scenario.yaw_step_transition_fraction, max_step_rate_hz=scenario.yaw_max_step_rate_hz,
             wrap_limit_turns=scenario.yaw_wrap_limit_turns)
+        self._train: TurningLeg | None = None
+        """The step train that a chunked leg's calls continue (acquire_turning first_step_at_s)."""
+        self.last_turning_motion: tuple[np.ndarray, np.ndarray] | None = None
+        """The last acquire_turning's (true angle at each sample interval's middle (deg), mean rate (deg/s)):
+        what every further chip of an array sees (sim/emulated_gyro_array.py)."""
 
     @property
     def coils_energised(self) -> bool:
@@ -124,31 +129,52 @@ class SimWorld:
         self.clock.sleep_s(n * dt)
         return block
 
-    def acquire_turning(self, n: int, sample_rate_hz: float, steps: int, step_period_s: float) -> tuple[ImuBlock, np.ndarray]:
+    def acquire_turning(self, n: int, sample_rate_hz: float, steps: int, step_period_s: float,
+                        first_step_at_s: float | None = None) -> tuple[ImuBlock, np.ndarray]:
         """Issue `steps` yaw steps (signed), one every step_period_s from now, while taking n samples at
         sample_rate_hz from now; advances the clock by the longer of the two. Returns the block and the
         steps issued by each sample's time (signed, from this leg's start): what the controller's step
         count says. The yaw motor's coils stay energised (heat, vibration) and the stage ends where the
-        physics put it (a stall leaves it where it was: the missed steps are counted)."""
+        physics put it (a stall leaves it where it was: the missed steps are counted).
+
+        first_step_at_s: this call continues a leg taken in chunks (the TurningImu port's chunk form,
+        service/guards.py ChunkedImu): its first step is due then (not before now) and the call returns at
+        its last sample or its last step's issue, whichever is later, so consecutive calls make one step
+        train at one period on one sample grid, as one call would. The stage's state after it is its last
+        step's motion completed (the rotor finishes within step_transition_fraction of a period)."""
         if n < 1 or steps == 0:
             raise ValueError(f"a turning acquisition needs samples and steps, got n={n}, steps={steps}")
         self.yaw._set_coils(True)
         dt = 1.0 / sample_rate_hz
         t0 = self.clock.monotonic_s()
-        leg = TurningLeg(t0, int(steps), float(step_period_s), float(self.yaw.motor_steps), float(self.yaw.output_steps))
+        start = t0 if first_step_at_s is None else max(t0, float(first_step_at_s))
+        train, before = self._train, 0
+        if (first_step_at_s is not None and train is not None and train.step_period_s == float(step_period_s)
+                and train.direction == (1 if steps > 0 else -1) and float(self.yaw.motor_steps) == train.motor0 + train.steps
+                and abs(train.end_s - start) < 1e-6 * train.step_period_s):
+            # the next chunk of the same train: its motion is the whole train's (a step's ramp across the chunks' boundary included)
+            before = train.steps
+            leg = TurningLeg(train.t0_s, train.steps + int(steps), train.step_period_s, train.motor0, train.output0)
+        else:
+            leg = TurningLeg(start, int(steps), float(step_period_s), float(self.yaw.motor_steps), float(self.yaw.output_steps))
+        self._train = leg if first_step_at_s is not None else None
         t = t0 + dt * np.arange(1, n + 1)
         angle_deg, rate_dps = sampled_motion(leg, self.turning_spec, t, dt)  # angle at each interval's middle
-        end_s = max(leg.end_s, float(t[-1]))
-        problem = wrap_problem(self.turning_spec, (float(leg.output(np.array([end_s]), self.turning_spec)[0]), leg.output0))
+        self.last_turning_motion = (angle_deg, rate_dps)
+        if first_step_at_s is None:
+            end_s = state_s = max(leg.end_s, float(t[-1]))
+        else:
+            end_s, state_s = max(float(t[-1]), leg.end_s - leg.step_period_s), max(float(t[-1]), leg.end_s)
+        problem = wrap_problem(self.turning_spec, (float(leg.output(np.array([state_s]), self.turning_spec)[0]), leg.output0))
         if problem is not None:
             raise TurntableError(problem)
         block = self.readings(t, dt, yaw_deg=angle_deg, table_rate_dps=rate_dps)
-        issued = leg.issued(t)
+        issued = leg.issued(t) - before  # this call's own steps (signed), as a single call counts them
         if leg.stalled(self.turning_spec):
             self.yaw.missed_steps += abs(int(steps))
         else:
             self.yaw.motor_steps += int(steps)
-            self.yaw.output_steps = float(leg.output(np.array([end_s]), self.turning_spec)[0])
+            self.yaw.output_steps = float(leg.output(np.array([state_s]), self.turning_spec)[0])
         self.clock.sleep_s(end_s - t0)
         return block, issued
 
@@ -274,7 +300,9 @@ class SimImu:
     def acquire(self, n_samples: int) -> ImuBlock:
         return self._world.acquire(int(n_samples), self.sample_rate_hz)
 
-    def acquire_turning(self, n_samples: int, yaw, steps: int, step_period_s: float) -> tuple[ImuBlock, np.ndarray]:
+    def acquire_turning(self, n_samples: int, yaw, steps: int, step_period_s: float,
+                        first_step_at_s: float | None = None) -> tuple[ImuBlock, np.ndarray]:
         """The carousel's TurningImu port (procedure/carousel.py): the world's own yaw stepper turns (the
-        `yaw` a turntable holds may wrap it, so it is not stepped through)."""
-        return self._world.acquire_turning(int(n_samples), self.sample_rate_hz, int(steps), float(step_period_s))
+        `yaw` a turntable holds may wrap it, so it is not stepped through). first_step_at_s: a chunk of a
+        leg (SimWorld.acquire_turning)."""
+        return self._world.acquire_turning(int(n_samples), self.sample_rate_hz, int(steps), float(step_period_s), first_step_at_s)

@@ -153,19 +153,22 @@ class SampledImu:
             return ImuBlock(t_s=t, gyro_dps=gyro[:, 0, :], accel_mps2=accel, temp_c=temp[:, 0])
         return ImuBlock(t_s=t, gyro_dps=gyro[:, 0, :].copy(), accel_mps2=accel, temp_c=temp[:, 0].copy(), array_gyro_dps=gyro, array_temp_c=temp)
 
-    def acquire_turning(self, n_samples: int, yaw, steps: int, step_period_s: float) -> tuple[ImuBlock, np.ndarray]:
+    def acquire_turning(self, n_samples: int, yaw, steps: int, step_period_s: float,
+                        first_step_at_s: float | None = None) -> tuple[ImuBlock, np.ndarray]:
         """The carousel's TurningImu port: n_samples as acquire() while issuing `steps` (signed) on `yaw`
         (a stepper with step_now, the GPIO driver), one due every step_period_s from now (module
         docstring). Returns the block and, per sample, the steps issued by its stamp (signed, from this
         call's start); last_stats counts the steps and the late ones. A sensor error mid-leg still
         issues the leg's remaining steps on their times before it is raised (the stage ends where the
-        leg ends, as the procedure counts it)."""
+        leg ends, as the procedure counts it). first_step_at_s: a chunk of a leg (procedure/carousel.py
+        TurningImu): the first step is due then, not now, so the chunks keep one step train."""
         if not hasattr(yaw, "step_now"):
             raise TypeError(f"acquire_turning steps the yaw stage between samples: it needs a stepper with step_now, got {type(yaw).__name__}")
         total = int(steps)
         if int(n_samples) < 1 or total == 0 or not step_period_s > 0.0:
             raise ValueError(f"a turning acquisition needs samples, steps and a positive step period, got {n_samples}, {steps}, {step_period_s!r}")
-        timer = _StepTimer(yaw, total, float(step_period_s), self.clock.monotonic_s())
+        now = self.clock.monotonic_s()
+        timer = _StepTimer(yaw, total, float(step_period_s), now if first_step_at_s is None else max(now, float(first_step_at_s)))
         self._turn = timer
         try:
             block = self.acquire(n_samples)

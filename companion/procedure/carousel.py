@@ -36,11 +36,17 @@ class TurningImu(Protocol):
     to the yaw stepper, one every step_period_s, while taking n_samples, and gives the block and, per
     sample, the steps issued by that sample's time (signed, from the leg's start). The simulator
     implements it (sim/world.py acquire_turning); a hardware rig needs the stepping and the sampling on
-    one time base (the stepper's thread stamps its steps with the IMU's clock)."""
+    one time base (the stepper's thread stamps its steps with the IMU's clock).
+
+    first_step_at_s (the chunk form, service/guards.py ChunkedImu): the call continues a leg's step train,
+    its first step due at that clock time (not before now), and returns at its last sample (or its last
+    step's issue, if later) instead of a step period after its last step, so the chunks of a leg make one
+    train at one period on the IMU's one sample grid, as a single call would."""
 
     sample_rate_hz: float
 
-    def acquire_turning(self, n_samples: int, yaw: Stepper, steps: int, step_period_s: float) -> tuple[ImuBlock, np.ndarray]: ...
+    def acquire_turning(self, n_samples: int, yaw: Stepper, steps: int, step_period_s: float,
+                        first_step_at_s: float | None = None) -> tuple[ImuBlock, np.ndarray]: ...
 
 PULL_IN_HALF_STEPS_PER_S = 600.0
 """28BYJ-48 data sheet, idle in-traction frequency (> 600 Hz, half-step pulses): start without a ramp."""

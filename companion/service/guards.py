@@ -124,8 +124,11 @@ class ChunkedImu:
 
     def acquire_turning(self, n_samples: int, yaw: Stepper, steps: int, step_period_s: float) -> tuple[ImuBlock, np.ndarray]:
         """The carousel's TurningImu port (procedure/carousel.py) through the service: the leg in chunks of
-        at most chunk_s of samples, each with the steps due in it (a step every step_period_s from the
-        leg's start; the last chunk takes the rest). Before each chunk that steps, the yaw guard's permit
+        at most chunk_s of samples, each with the steps due by its last sample (step j due at the leg's
+        start + j step_period_s; the last chunk takes the rest), passed in the port's chunk form
+        (first_step_at_s: each chunk's first step at its due time, the call ending at its last sample), so
+        the chunks make the one step train on the one sample grid that a single call makes: the stage
+        turns as in `simulate`, and each sample's tag (the steps issued by its stamp) means the same. Before each chunk that steps, the yaw guard's permit
         (an arm stops the stage within one chunk); after each, the guard is told the chunk's steps and the
         checkpoint passes. A vehicle that moved during the leg: the leg's remaining steps are made (the
         guard's permit waits for stillness first), so the stage ends where the leg ends, and
@@ -154,12 +157,13 @@ class ChunkedImu:
             while done_samples < n:
                 k = min(self._chunk, n - done_samples)
                 end = done_samples + k
-                due = abs(total) if end == n else min(abs(total), int(math.floor(end / rate / step_period_s + 1e-9)))
+                due = abs(total) if end == n else min(abs(total), int(math.floor(end / rate / step_period_s + 1e-9)) + 1)
                 chunk_steps = due - done_steps
                 try:
                     if chunk_steps > 0:
                         yaw.permit_steps()
-                        block, issued = self._imu.acquire_turning(k, yaw.motor, sign * chunk_steps, step_period_s)
+                        block, issued = self._imu.acquire_turning(k, yaw.motor, sign * chunk_steps, step_period_s,
+                                                                  first_step_at_s=start + done_steps * step_period_s)
                     else:
                         block, issued = self._imu.acquire(k), np.zeros(k, dtype=np.int64)
                 except SensorError:

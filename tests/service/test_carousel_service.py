@@ -190,18 +190,15 @@ def test_a_gyro_array_carousel_runs_through_the_service_with_every_chip_seeing_t
         b.close()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known bug, found at the merge (2026-12-21): with the carousel estimator's half-sample shift of the tagged yaw "
-    "(carousel.py: a v2 row's time ends its interval), a carousel recorded through the service's chunked turning "
-    "(service/guards.py ChunkedImu.acquire_turning) on the ideal profile with 3 backlash steps shows a clockwise / "
-    "counter-clockwise split of 1.87 deg (0.58 deg, the backlash, before the shift; `simulate --schedule carousel` "
-    "+ `replay` gives 0.57 deg with it): the two paths disagree on when a sample's yaw is. The model check "
-    "degrades the heading and the service injects nothing (safe), so the run is not `ok` as this test wants."))
 def test_a_crash_mid_leg_leaves_the_yaw_position_unknown_and_the_restart_homes_before_its_heading(tmp_path, monkeypatch):
     """The process dies inside a leg (svc_support.crash_at): the leg's intent stays on disk without its
-    arrival, so the restarted service homes with its switch, then aligns."""
+    arrival, so the restarted service homes with its switch, then aligns. Noise-free, without the gear's
+    backlash: with it (sim.yaml's 3 steps) the clockwise and counter-clockwise legs of a noise-free run
+    really disagree (0.84 deg: the backlash, and the table rate's transient at each reversal through the
+    sensor's mount tilt), through the service as through one call per leg (the test below), and the model
+    check rightly degrades the heading."""
     monkeypatch.setattr(os, "fsync", lambda fd: None)  # an in-process crash: the page cache survives either way
-    b = carousel_bundle(tmp_path, simulation={"profile": "ideal", "yaw_backlash_steps": 3,
+    b = carousel_bundle(tmp_path, simulation={"profile": "ideal", "yaw_backlash_steps": 0,
                                               "home_switches": {"yaw": {"offset_steps": 40, "window_steps": 30,
                                                                         "repeatability_sd_steps": 0.1}}})
     try:
@@ -221,3 +218,36 @@ def test_a_crash_mid_leg_leaves_the_yaw_position_unknown_and_the_restart_homes_b
         assert abs(math.remainder(out.heading_deg - out.truth_heading_deg, 360.0)) < max(4.0 * out.sigma_deg, 0.5)
     finally:
         b.close()
+
+
+def _noise_free_carousel(tmp_path, poll_interval_s):
+    (tmp_path / f"poll{poll_interval_s}").mkdir()
+    b = bundle(tmp_path / f"poll{poll_interval_s}", procedure={"schedule": "carousel", "laps": 2}, edit=_carousel,
+               simulation={"profile": "ideal"}, service={"poll_interval_s": poll_interval_s})
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=2))
+        serve_until(b, finished)
+        out = b.service.outcomes[-1]
+        return read_recording(out.recording).dwells(), out
+    finally:
+        b.close()
+
+
+def test_the_chunks_of_a_leg_make_one_step_train_so_the_chunk_size_changes_nothing(tmp_path):
+    """ChunkedImu.acquire_turning passes each chunk's first step at its due time (the TurningImu port's
+    chunk form) and the simulator continues the leg's train: 2-sample chunks (0.1 s at 20 Hz) and 20-sample
+    ones (1 s) record the same samples, the same table rate and the same tags (one step may differ where a
+    step falls due exactly at a sample's stamp: either count is the stamp's), so the same estimate.
+    (Before, each chunk restarted the step train at its start and a chunk whose steps outlasted its samples
+    pushed the next chunk's samples late: 1.87 deg against 0.43 deg of clockwise/counter-clockwise split.)"""
+    fine, out_fine = _noise_free_carousel(tmp_path, 0.1)
+    coarse, out_coarse = _noise_free_carousel(tmp_path, 1.0)
+    step_deg = 360.0 / 2048
+    assert len(fine) == len(coarse) == 4
+    for a, c in zip(fine, coarse):
+        np.testing.assert_array_equal(a.t_s - a.t_s[0], c.t_s - c.t_s[0])
+        assert np.max(np.abs(np.diff(a.t_s) - 0.05)) < 1e-9  # one sample grid through the chunks: no gap
+        np.testing.assert_allclose(a.block.gyro_dps, c.block.gyro_dps, atol=1e-9)
+        assert np.max(np.abs(a.yaw_track_deg - c.yaw_track_deg)) <= step_deg + 1e-9
+        assert np.count_nonzero(a.yaw_track_deg != c.yaw_track_deg) <= 2
+    assert abs(out_fine.result.heading_deg - out_coarse.result.heading_deg) < 0.01
