@@ -128,9 +128,9 @@ class ChunkedImu:
         start + j step_period_s; the last chunk takes the rest), passed in the port's chunk form
         (first_step_at_s: each chunk's first step at its due time, the call ending at its last sample), so
         the chunks make the one step train on the one sample grid that a single call makes: the stage
-        turns as in `simulate`, and each sample's tag (the steps issued by its stamp) means the same. Before each chunk that steps, the yaw guard's permit
-        (an arm stops the stage within one chunk); after each, the guard is told the chunk's steps and the
-        checkpoint passes. A vehicle that moved during the leg: the leg's remaining steps are made (the
+        turns as in `simulate`, and each sample's tag (the steps issued by its stamp) means the same. Before
+        each chunk that steps, the yaw guard's permit (an arm stops the stage within one chunk); after each,
+        the guard is told the chunk's steps and the checkpoint passes. A vehicle that moved during the leg: the leg's remaining steps are made (the
         guard's permit waits for stillness first), so the stage ends where the leg ends, and
         DwellDisturbed is raised (the leg is lost, not re-measured: the stage is past it). A SensorError
         in a chunk likewise ends the leg's turn before it is raised (the procedure counts the leg's steps
