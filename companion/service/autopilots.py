@@ -27,6 +27,8 @@ class Autopilot:
     """PARAM_VALUE/PARAM_SET carry integers bytewise in the float (PX4), not by value (ArduPilot)."""
     snaps_yaw_by_source_switch: bool = False
     """A replacing heading is snapped in by switching the EKF's source set and back (ArduPilot EKF3)."""
+    firmware_caveat: str | None = None
+    """What has not been checked against this autopilot's real firmware; `run` says it once at start."""
 
     @property
     def wanted(self) -> tuple[Wanted, ...]:
@@ -50,6 +52,8 @@ class ArduPilot(Autopilot):
 class PX4(Autopilot):
     kind = AutopilotKind.PX4
     params_bytewise = True
+    firmware_caveat = ("service.autopilot px4: not tested against PX4 firmware (only against our simulated autopilot; "
+                       "docs/service.md, PX4 SITL)")
 
     def heading_message(self, mav, usec, heading_deg, sigma_deg, reset_counter, sysid, compid, command_ok):
         """command_ok: whether PX4 accepted MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE (None: not yet known);

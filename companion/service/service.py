@@ -189,6 +189,8 @@ class NorthFinderService:
         self.reporter = StatusReporter(lambda: self._status, link, self.vehicle, self.injector, self.started_s, self._progress_tick)
         self.autopilot = AutopilotWatch(settings, self.autopilot_strategy, link, self.vehicle, self.injector, self.statustext, self.event)
         self.view = _LoopView(self)
+        if self.autopilot_strategy.firmware_caveat is not None:
+            self.event(self.autopilot_strategy.firmware_caveat)
         self.nmea = None if settings.nmea is None else NmeaHeadingOutput(
             settings.nmea, self.heading_state, lambda text: self.statustext(MAV_SEVERITY_WARNING, f"NF: {text}"))
 

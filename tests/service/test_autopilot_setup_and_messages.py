@@ -87,3 +87,23 @@ def test_px4_command_and_odometry_content():
     assert o.frame_id == mavlink.MAV_FRAME_LOCAL_NED and o.estimator_type == mavlink.MAV_ESTIMATOR_TYPE_VISION and all(math.isnan(v) for v in (o.x, o.y, o.z))
     assert math.isclose(o.q[0], math.cos(math.radians(45))) and math.isclose(o.q[3], math.sin(math.radians(45)))
     assert math.isclose(o.pose_covariance[20], math.radians(1.0) ** 2, rel_tol=1e-6) and math.isnan(o.pose_covariance[0])
+
+
+def test_run_with_px4_says_once_at_start_that_px4_firmware_is_untested(tmp_path):
+    b = bundle(tmp_path, service={"autopilot": "px4"})
+    try:
+        serve_until(b, lambda s: False, max_s=2.0)
+        said = [e for e in b.events if "PX4 firmware" in e]
+        assert said == ["service.autopilot px4: not tested against PX4 firmware (only against our simulated autopilot; "
+                        "docs/service.md, PX4 SITL)"]
+    finally:
+        b.close()
+
+
+def test_run_with_ardupilot_has_no_firmware_caveat(tmp_path):
+    b = bundle(tmp_path)
+    try:
+        serve_until(b, lambda s: False, max_s=2.0)
+        assert not [e for e in b.events if "not tested against" in e]
+    finally:
+        b.close()
