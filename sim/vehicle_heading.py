@@ -37,8 +37,8 @@ class BaseHeading:
 
 
 def sitl_truth_listener(truth: BaseHeading, mount_yaw_offset_deg: float, autopilot_system: int | None = None):
-    """A message hook for the service: SIMSTATE (ardupilotmega) or SIM_STATE (common) from the autopilot
-    set the base heading."""
+    """A message hook for the service: SIMSTATE (ardupilotmega), SIM_STATE (common) or, from PX4 SIH,
+    HIL_STATE_QUATERNION from the autopilot set the base heading."""
 
     def on_message(msg) -> None:
         t = msg.get_type()
@@ -48,5 +48,9 @@ def sitl_truth_listener(truth: BaseHeading, mount_yaw_offset_deg: float, autopil
             truth.set_from_vehicle(float(msg.yaw), float(msg.zgyro), mount_yaw_offset_deg, "SIMSTATE")
         elif t == "SIM_STATE":
             truth.set_from_vehicle(float(msg.yaw), float(msg.zgyro), mount_yaw_offset_deg, "SIM_STATE")
+        elif t == "HIL_STATE_QUATERNION":  # PX4 SIH's ground truth (vehicle_attitude_groundtruth)
+            w, x, y, z = (float(v) for v in msg.attitude_quaternion)
+            yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+            truth.set_from_vehicle(yaw, float(msg.yawspeed), mount_yaw_offset_deg, "HIL_STATE_QUATERNION")
 
     return on_message

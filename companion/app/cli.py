@@ -385,15 +385,16 @@ def _cmd_setup_autopilot(args) -> int:
         link.close()
         if autopilot is not None:
             autopilot.close()
-    reboot = False
+    reboot: list[str] = []
     for c in checks:
         wanted = f"<= {c.wanted.value:g}" if c.wanted.at_most else f"{c.wanted.value:g}"
         now = "missing" if c.current is None else f"{c.current:g}"
         done = f" (set to {c.set_to:g})" if c.set_to is not None else ""
         print(f"{'ok   ' if c.ok else 'WRONG'} {c.name:<16} {now:>8}  wanted {wanted}{done}")
-        reboot = reboot or (c.set_to is not None and c.wanted.needs_reboot)
+        if c.set_to is not None and c.wanted.needs_reboot:
+            reboot.append(c.name)
     if reboot:
-        print("reboot the autopilot for VISO_TYPE to take effect")
+        print(f"reboot the autopilot for {', '.join(reboot)} to take effect")
     bad = [c.name for c in checks if not c.ok]
     if bad and not args.apply:
         print("run again with --apply to set them")

@@ -7,13 +7,16 @@ its yaw from external nav only when the yaw source type changes, so the service'
 to source set 2 and back; with 6 in both sets the switch resets nothing and the EKF slews at ~3.5 deg/s
 instead, measured on SITL), VISO_YAW_M_NSE <= 0.05 rad (its floor on our angle noise; EKF3 then floors
 it at 5 deg per sample anyway, AP_NavEKF3_Measurements.cpp). PX4 (EKF2): EKF2_EV_CTRL = 8
-(yaw only), EKF2_EV_NOISE_MD = 0 (use the message's covariance).
+(yaw only), EKF2_EV_NOISE_MD = 0 (use the message's covariance). PX4's integer parameters travel
+bytewise and a PARAM_SET must carry the parameter's own type (companion/mavlink/param_wire.py), so a value
+is decoded with the type its PARAM_VALUE gave and set with that type.
 """
 
 from dataclasses import dataclass
 from typing import Callable
 
 from companion.mavlink.enums import MAV_PARAM_TYPE_REAL32
+from companion.mavlink.param_wire import from_wire, to_wire
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,9 @@ def setup_autopilot(link, vehicle, poll: Callable[[], None], clock, autopilot: s
         poll()
         clock.sleep_s(0.05)
     mav = link.mav
+    from companion.service.autopilots import autopilot_for  # here: autopilots.py imports WANTED from this module
+
+    bytewise = autopilot_for(autopilot).params_bytewise
 
     def read(name: str) -> float | None:
         vehicle.params.pop(name, None)
@@ -65,14 +71,18 @@ def setup_autopilot(link, vehicle, poll: Callable[[], None], clock, autopilot: s
         while name not in vehicle.params and clock.monotonic_s() < end:
             poll()
             clock.sleep_s(0.05)
-        return vehicle.params.get(name)
+        if name not in vehicle.params:
+            return None
+        return from_wire(vehicle.params[name], vehicle.param_types.get(name, MAV_PARAM_TYPE_REAL32), bytewise)
 
     out = []
     for w in WANTED[autopilot]:
         current = read(w.name)
         set_to = None
         if apply and current is not None and not w.ok(current):
-            link.send(mav.param_set_encode(vehicle.sysid, vehicle.compid, w.name.encode(), float(w.value), MAV_PARAM_TYPE_REAL32))
+            # ArduPilot takes every value as REAL32; PX4 only the parameter's own type (its PARAM_VALUE's)
+            kind = vehicle.param_types.get(w.name, MAV_PARAM_TYPE_REAL32) if bytewise else MAV_PARAM_TYPE_REAL32
+            link.send(mav.param_set_encode(vehicle.sysid, vehicle.compid, w.name.encode(), to_wire(w.value, kind, bytewise), kind))
             set_to = w.value
             current = read(w.name)
         out.append(ParamCheck(w.name, current, w, set_to))

@@ -4,6 +4,7 @@ and whether the parameters injection needs are set (setup-autopilot sets them; a
 
 from pymavlink.dialects.v20.common import MAV_SEVERITY_WARNING
 
+from companion.mavlink.param_wire import from_wire
 from companion.service.autopilots import Autopilot
 
 
@@ -27,7 +28,7 @@ class AutopilotWatch:
             self.note(f"autopilot found: system {v.sysid}, component {v.compid}; we are {v.sysid}/{self.settings.component_id}")
             self.request_params()
         if t == "PARAM_VALUE" and msg.get_srcSystem() == v.sysid and msg.get_srcComponent() == v.compid:
-            self._check_param(msg.param_id, float(msg.param_value))
+            self._check_param(msg.param_id, from_wire(msg.param_value, msg.param_type, self.strategy.params_bytewise))
 
     def request_params(self) -> None:
         v = self.vehicle

@@ -46,6 +46,8 @@ class VehicleState:
         self.reboots = 0
         self.statustexts: list[tuple[float, int, str]] = []
         self.params: dict[str, float] = {}
+        self.param_types: dict[str, int] = {}
+        """Each parameter's MAV_PARAM_TYPE as its PARAM_VALUE gave it (params holds the float as sent)."""
 
     def is_autopilot_heartbeat(self, msg) -> bool:
         return msg.type not in (MAV_TYPE_GCS, MAV_TYPE_ONBOARD_CONTROLLER) and msg.autopilot != MAV_AUTOPILOT_INVALID
@@ -93,6 +95,7 @@ class VehicleState:
             del self.statustexts[:-50]
         elif t == "PARAM_VALUE":
             self.params[msg.param_id] = float(msg.param_value)
+            self.param_types[msg.param_id] = int(msg.param_type)
 
     def link_alive(self, now_s: float) -> bool:
         return self.last_heartbeat_s is not None and now_s - self.last_heartbeat_s <= self.heartbeat_timeout_s

@@ -79,12 +79,23 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--carry-s", type=float, default=300.0)
     ap.add_argument("--profile", default="tactical-mems")
+    ap.add_argument("--autopilot", choices=("ardusub", "px4"), default="ardusub",
+                    help="ardusub: harness.py (NF_ARDUSUB); px4: px4_harness.py (NF_PX4, SIH)")
     a = ap.parse_args(argv)
     out = Path(a.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    figures: dict = {"carry_s": a.carry_s, "profile": a.profile}
-    sitl = harness.Sitl(out / "sitl")
-    cfg = harness.service_config(out / "service.yaml", out / "runs", out / "params.yaml", profile=a.profile)
+    figures: dict = {"carry_s": a.carry_s, "profile": a.profile, "autopilot": a.autopilot}
+    if a.autopilot == "px4":
+        import px4_harness
+
+        sitl = px4_harness.Px4Sitl(out / "px4")
+        cfg = harness.service_config(out / "service.yaml", out / "runs", out / "params.yaml", profile=a.profile,
+                                     link=f"udpin:127.0.0.1:{px4_harness.SERVICE_UDP_PORT}", autopilot="px4")
+        observer_url, start_router = f"udpin:127.0.0.1:{px4_harness.OBSERVER_UDP_PORT}", px4_harness.start_mavproxy
+    else:
+        sitl = harness.Sitl(out / "sitl")
+        cfg = harness.service_config(out / "service.yaml", out / "runs", out / "params.yaml", profile=a.profile)
+        observer_url, start_router = f"tcp:127.0.0.1:{harness.OBSERVER_PORT}", harness.start_mavproxy
     service = mavproxy = observer = gcs = None
     try:
         sitl.start(wipe=True)
@@ -99,8 +110,8 @@ def main(argv=None) -> int:
         write_stage_state(out / "runs", StageState.unknown("acceptance: the stage starts unknown, homed by HOMED param1 = 2"))
         service = harness.run_cli(["--log-level", "info", "run", "--config", cfg], out, "service.log", background=True)
         time.sleep(3.0)
-        observer = harness.Listener(f"tcp:127.0.0.1:{harness.OBSERVER_PORT}", 254, 1, heartbeat=True)
-        mavproxy = harness.start_mavproxy(out)
+        observer = harness.Listener(observer_url, 254, 1, heartbeat=True)
+        mavproxy = start_router(out)
         time.sleep(3.0)
         gcs = harness.Listener(f"udpin:127.0.0.1:{harness.GCS_UDP_PORT}", 255, mavlink.MAV_COMP_ID_MISSIONPLANNER, heartbeat=True)
         from companion.mavlink import dialect
@@ -108,7 +119,7 @@ def main(argv=None) -> int:
         d = dialect.load()
         start_cmd, cancel_cmd = d.MAV_CMD_NORTH_FINDER_START, d.MAV_CMD_NORTH_FINDER_CANCEL
         wait_for(lambda: gcs.seen.named.get("NF_STATE"), 60, "NF_STATE at the ground station")
-        wait_for(lambda: observer.seen.simstate, 30, "SIMSTATE")
+        wait_for(lambda: observer.seen.simstate, 30, "SIMSTATE (ArduSub) / HIL_STATE_QUATERNION (PX4 SIH): the truth")
 
         actions = qgc_actions()
 

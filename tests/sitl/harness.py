@@ -144,6 +144,9 @@ class Listener:
             s.attitude.append((now, math.degrees(m.yaw) % 360.0, math.degrees(m.yawspeed)))
         elif t == "SIMSTATE":
             s.simstate.append((now, math.degrees(m.yaw) % 360.0))
+        elif t == "HIL_STATE_QUATERNION":                 # PX4 SIH's ground truth (px4_harness.py)
+            w, x, y, z = m.attitude_quaternion
+            s.simstate.append((now, math.degrees(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))) % 360.0))
         elif t == "STATUSTEXT":
             text = self._chunks.add(m)
             if text is not None:
@@ -178,9 +181,10 @@ def start_mavproxy(workdir: Path):
 
 
 def service_config(path: Path, recordings: Path, params_file: Path, profile: str = "tactical-mems", time_limit_s: float = 300.0,
-                   bias_instability_dps: float = 7.9e-4) -> Path:
+                   bias_instability_dps: float = 7.9e-4, link: str | None = None, autopilot: str | None = None) -> Path:
     """config/sim-sitl.yaml with a short alignment (10 s dwells, one lap or so), no automatic start, and a
-    home switch on the simulated yaw stage."""
+    home switch on the simulated yaw stage; link and autopilot (service.link, service.autopilot) for
+    PX4 SITL (px4_harness.py), else the shipped ArduSub ones."""
     import yaml
 
     from companion.domain.shipped import shipped_config_dir
@@ -192,6 +196,10 @@ def service_config(path: Path, recordings: Path, params_file: Path, profile: str
     d["recordings_dir"] = str(recordings)
     d["service"]["auto_align"]["enabled"] = False
     d["service"]["params_file"] = str(params_file)
+    if link is not None:
+        d["service"]["link"] = link
+    if autopilot is not None:
+        d["service"]["autopilot"] = autopilot
     d["simulation"]["home_switches"] = {"yaw": {"offset_steps": 40, "window_steps": 30, "repeatability_sd_steps": 0.1}}
     path.write_text(yaml.safe_dump(d))
     return path

@@ -1,0 +1,130 @@
+"""PX4 SITL (SIH: PX4's built-in simulator, no Gazebo) on loopback, beside the ArduSub harness.
+
+Topology (PX4's own ports, ROMFS/px4fmu_common/init.d-posix/px4-rc.mavlink, instance 0): the service on
+PX4's onboard/API link (PX4 listens on 14580 and sends to 14540, where the service binds: udpin
+127.0.0.1:14540); PX4's GCS link (listens 18570, sends to 14550) to MAVProxy (udpin 127.0.0.1:14550),
+which forwards to the ground station (udp 14552, pymavlink, system 255) and an observer (udp 14553:
+ATTITUDE, HIL_STATE_QUATERNION, STATUSTEXT, NAMED_VALUE_FLOAT). HIL_STATE_QUATERNION is SIH's ground
+truth (vehicle_attitude_groundtruth), asked for on both links with `px4-mavlink stream`. The vehicle is
+the SIH quadrotor (airframe 10040_sihsim_quadx) on the ground, disarmed: the static vehicle (PX4 has no
+SIH airframe for a UUV).
+
+Environment: NF_PX4 (the px4 binary of a px4_sitl_default build, required), NF_PX4_ETC (its etc
+directory; default: the build's etc beside bin/), NF_PX4_SPEED (PX4_SIM_SPEED_FACTOR, default 1),
+NF_MAVPROXY (mavproxy.py; default: the one on PATH).
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+SERVICE_UDP_PORT, PX4_ONBOARD_PORT, PX4_GCS_PORT, GCS_REMOTE_PORT = 14540, 14580, 18570, 14550
+GCS_UDP_PORT, OBSERVER_UDP_PORT = 14552, 14553
+AIRFRAME = "10040"
+MODEL = "sihsim_quadx"
+TRUTH_RATE_HZ = 4
+
+
+def px4_binary() -> Path | None:
+    b = os.environ.get("NF_PX4")
+    return Path(b) if b else None
+
+
+def _etc(binary: Path) -> Path:
+    e = os.environ.get("NF_PX4_ETC")
+    return Path(e) if e else binary.resolve().parents[1] / "etc"
+
+
+class Px4Sitl:
+    """One PX4 SITL (SIH) process with its working directory `workdir`; restart() keeps its parameters
+    (parameters.bson there). The same interface as harness.Sitl."""
+
+    def __init__(self, workdir: Path):
+        self.binary = px4_binary()
+        if self.binary is None or not self.binary.is_file():
+            raise FileNotFoundError("NF_PX4 must point at a px4 SITL binary (build/px4_sitl_default/bin/px4)")
+        self.etc = _etc(self.binary)
+        if not (self.etc / "init.d-posix" / "rcS").is_file():
+            raise FileNotFoundError(f"{self.etc}: no init.d-posix/rcS; set NF_PX4_ETC to the build's etc directory")
+        self.workdir = Path(workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.proc = None
+        self.starts = 0
+
+    def _env(self) -> dict:
+        env = dict(os.environ)
+        env.update({"PX4_SYS_AUTOSTART": AIRFRAME, "PX4_SIM_MODEL": MODEL, "PX4_SIMULATOR": "sihsim",
+                    "PX4_SIM_SPEED_FACTOR": os.environ.get("NF_PX4_SPEED", "1"),
+                    "PATH": f"{self.binary.parent}:{env.get('PATH', '')}"})
+        return env
+
+    def start(self, wipe: bool) -> None:
+        if wipe:
+            for name in ("parameters.bson", "parameters_backup.bson", "eeprom", "dataman"):
+                p = self.workdir / name
+                if p.is_dir():
+                    shutil.rmtree(p)
+                elif p.exists():
+                    p.unlink()
+        log = open(self.workdir / "px4.log", "ab")
+        self.proc = subprocess.Popen([str(self.binary), "-d", str(self.etc), "-w", str(self.workdir), "-s", "etc/init.d-posix/rcS",
+                                      "-i", "0"], cwd=self.workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     env=self._env())
+        self.starts += 1
+        self._wait_text("Startup script returned successfully", 90.0)
+        for port in (PX4_ONBOARD_PORT, PX4_GCS_PORT):
+            self.shell("mavlink", "stream", "-u", str(port), "-s", "HIL_STATE_QUATERNION", "-r", str(TRUTH_RATE_HZ))
+
+    def _wait_text(self, text: str, timeout_s: float) -> None:
+        end = time.monotonic() + timeout_s
+        log = self.workdir / "px4.log"
+        while time.monotonic() < end:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"px4 exited ({self.proc.returncode}) before {text!r}; see {log}")
+            if log.exists() and log.read_text(errors="replace").count(text) >= self.starts:
+                return
+            time.sleep(0.5)
+        raise TimeoutError(f"px4: no {text!r} within {timeout_s:g} s; see {log}")
+
+    def shell(self, module: str, *args: str) -> str:
+        """A PX4 shell command through its client (`px4-<module> --instance 0 ...`); its output."""
+        client = self.binary.parent / f"px4-{module}"
+        r = subprocess.run([str(client), "--instance", "0", *args], cwd=self.workdir, capture_output=True, text=True, timeout=30,
+                           env=self._env())
+        return r.stdout + r.stderr
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.shell("shutdown")
+            try:
+                self.proc.wait(15)
+            except subprocess.TimeoutExpired:
+                self.proc.send_signal(signal.SIGTERM)
+                try:
+                    self.proc.wait(10)
+                except subprocess.TimeoutExpired:
+                    self.proc.kill()
+                    self.proc.wait()
+        self.proc = None
+
+    def restart(self) -> None:
+        """PX4's reboot for a reboot_required parameter (EKF2_MAG_TYPE): a new px4 process, parameters kept."""
+        time.sleep(2.0)        # PX4 saves a changed parameter shortly after the set (param autosave)
+        self.stop()
+        time.sleep(1.0)
+        self.start(wipe=False)
+
+
+def start_mavproxy(workdir: Path):
+    """MAVProxy as the ground station's router on PX4's GCS link: to the ground station and the observer."""
+    exe = os.environ.get("NF_MAVPROXY") or shutil.which("mavproxy.py")
+    if not exe:
+        raise FileNotFoundError("MAVProxy not found: set NF_MAVPROXY to mavproxy.py")
+    log = open(Path(workdir) / "mavproxy.log", "ab")
+    return subprocess.Popen([exe, "--master", f"udpin:127.0.0.1:{GCS_REMOTE_PORT}", "--source-system", "255",
+                             "--out", f"udp:127.0.0.1:{GCS_UDP_PORT}", "--out", f"udp:127.0.0.1:{OBSERVER_UDP_PORT}",
+                             "--non-interactive", "--state-basedir", str(workdir)],
+                            cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
