@@ -180,9 +180,16 @@ def open_link(config, clock, truth=None, with_ground_station: bool = True):
                 from sim.vehicle_heading import BaseHeading  # lazy: the simulator loads only when the config asks for it
 
                 truth = BaseHeading(0.0)
-            autopilot = SimAutopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", truth, sv.mount_yaw_offset_deg,
-                                     params=dict(DEFAULT_PARAMS) if sa.params == "factory" else None, signing_key=sv.signing_key,
-                                     origin_latitude_deg=sa.origin_latitude_deg, events=sa.events)
+            if sv.autopilot == "px4":
+                from sim.px4_autopilot import PX4_FACTORY_PARAMS, SimPx4Autopilot  # lazy, as above
+
+                autopilot = SimPx4Autopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", truth, sv.mount_yaw_offset_deg,
+                                            params=dict(PX4_FACTORY_PARAMS) if sa.params == "factory" else None, signing_key=sv.signing_key,
+                                            origin_latitude_deg=sa.origin_latitude_deg, events=sa.events)
+            else:
+                autopilot = SimAutopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", truth, sv.mount_yaw_offset_deg,
+                                         params=dict(DEFAULT_PARAMS) if sa.params == "factory" else None, signing_key=sv.signing_key,
+                                         origin_latitude_deg=sa.origin_latitude_deg, events=sa.events)
             pollers = (autopilot.poll,)
             if with_ground_station:
                 gcs = SimGroundStation(f"udpout:127.0.0.1:{autopilot.gcs_port}", signing_key=sv.signing_key)

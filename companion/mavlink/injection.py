@@ -9,9 +9,11 @@ VISO_YAW_M_NSE and the EKF's 5 deg per sample), usec from a monotonic clock, res
 for each new alignment.
 
 PX4: MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE (620; param3 heading deg, param7 accuracy deg) where the
-firmware acknowledges it; otherwise ODOMETRY in MAV_FRAME_LOCAL_NED, estimator_type 2 (vision), NaN
-position and velocities, the yaw quaternion and its pose covariance (EKF2_EV_CTRL=8 yaw only,
-EKF2_EV_NOISE_MD=0 to use it). 620 is not in pymavlink 2.4.50's XML, so our dialect borrows it (mavlink_defs/northfinder.xml).
+firmware acknowledges it (PX4 does not: MAV_RESULT_UNSUPPORTED); otherwise ODOMETRY in MAV_FRAME_LOCAL_NED,
+estimator_type 2 (vision), position x = y = z = 0 (finite: PX4 takes the pose frame, NED, only from a
+finite position, else EKF2 treats the yaw as FRD, of unknown heading, and refuses it on a vehicle with
+GPS; EKF2_EV_CTRL = 8 fuses no position), NaN velocities, the yaw quaternion and its pose covariance
+(EKF2_EV_NOISE_MD=0 to use it). 620 is not in pymavlink 2.4.50's XML, so our dialect borrows it (mavlink_defs/northfinder.xml).
 """
 
 import math
@@ -44,5 +46,5 @@ def odometry(mav, usec: int, heading_deg: float, sigma_deg: float, reset_counter
     pose_cov = [NAN] * 21
     pose_cov[15] = pose_cov[18] = pose_cov[20] = var
     vel_cov = [NAN] * 21
-    return mav.odometry_encode(int(usec), MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_FRD, NAN, NAN, NAN, q, NAN, NAN, NAN, NAN, NAN, NAN,
+    return mav.odometry_encode(int(usec), MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_FRD, 0.0, 0.0, 0.0, q, NAN, NAN, NAN, NAN, NAN, NAN,
                                pose_cov, vel_cov, int(reset_counter) & 0xFF, MAV_ESTIMATOR_TYPE_VISION, 100)

@@ -7,7 +7,11 @@ its yaw from external nav only when the yaw source type changes, so the service'
 to source set 2 and back; with 6 in both sets the switch resets nothing and the EKF slews at ~3.5 deg/s
 instead, measured on SITL), VISO_YAW_M_NSE <= 0.05 rad (its floor on our angle noise; EKF3 then floors
 it at 5 deg per sample anyway, AP_NavEKF3_Measurements.cpp). PX4 (EKF2): EKF2_EV_CTRL = 8
-(yaw only), EKF2_EV_NOISE_MD = 0 (use the message's covariance). PX4's integer parameters travel
+(yaw only), EKF2_EV_NOISE_MD = 0 (use the message's covariance), EKF2_MAG_TYPE = 5 (None; takes effect
+after a reboot: with the magnetometer aligning the yaw, EKF2 starts our yaw only through its heading gate
+against the magnetometer's, so a compass off by more than the gate keeps our heading out,
+ev_yaw_control.cpp), EKF2_EVA_NOISE <= 0.05 rad (the parameter's minimum, EKF2's floor on our angle
+noise; 0.1 by default). PX4's integer parameters travel
 bytewise and a PARAM_SET must carry the parameter's own type (companion/mavlink/param_wire.py), so a value
 is decoded with the type its PARAM_VALUE gave and set with that type.
 """
@@ -35,7 +39,8 @@ class Wanted:
 WANTED = {
     "ardupilot": (Wanted("AHRS_EKF_TYPE", 3), Wanted("VISO_TYPE", 1, needs_reboot=True), Wanted("EK3_SRC1_YAW", 6),
                   Wanted("EK3_SRC2_YAW", 0), Wanted("VISO_YAW_M_NSE", 0.05, at_most=True)),
-    "px4": (Wanted("EKF2_EV_CTRL", 8), Wanted("EKF2_EV_NOISE_MD", 0)),
+    "px4": (Wanted("EKF2_EV_CTRL", 8), Wanted("EKF2_EV_NOISE_MD", 0), Wanted("EKF2_MAG_TYPE", 5, needs_reboot=True),
+            Wanted("EKF2_EVA_NOISE", 0.05, at_most=True)),
 }
 
 

@@ -84,7 +84,7 @@ def test_px4_command_and_odometry_content():
     c = injection.external_attitude_command(mav, 1, 1, 101.25, 0.8)
     assert c.command == mavlink.MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE and c.param3 == 101.25 and math.isclose(c.param7, 0.8, rel_tol=1e-6)
     o = injection.odometry(mav, 5, 90.0, 1.0, 2)
-    assert o.frame_id == mavlink.MAV_FRAME_LOCAL_NED and o.estimator_type == mavlink.MAV_ESTIMATOR_TYPE_VISION and all(math.isnan(v) for v in (o.x, o.y, o.z))
+    assert o.frame_id == mavlink.MAV_FRAME_LOCAL_NED and o.estimator_type == mavlink.MAV_ESTIMATOR_TYPE_VISION and (o.x, o.y, o.z) == (0, 0, 0)   # finite: PX4's NED frame
     assert math.isclose(o.q[0], math.cos(math.radians(45))) and math.isclose(o.q[3], math.sin(math.radians(45)))
     assert math.isclose(o.pose_covariance[20], math.radians(1.0) ** 2, rel_tol=1e-6) and math.isnan(o.pose_covariance[0])
 
