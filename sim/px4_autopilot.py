@@ -19,8 +19,16 @@ UpdateExtVisionSample, EKF/aid_sources/external_vision/ev_yaw_control.cpp), as `
 - EV yaw in NED starts by snapping the yaw if no other source aligned it (EKF2_MAG_TYPE 5, None), else
   by an ordinary fusion that must pass the heading gate (EKF2_HDG_GATE, 2.6 SD) against the
   magnetometer's yaw; while EV yaw fuses, the magnetometer's heading fusion stops;
-- a new reset_counter snaps the yaw to the sample (resetQuatStateYaw); a sample outside the gate is
-  rejected, and after EKF2_NOAID_TOUT (5 s) of rejections the yaw is reset to EV.
+- while EV yaw fuses, a new reset_counter snaps the yaw to the sample (resetQuatStateYaw); a sample
+  outside the gate is rejected;
+- EV fusion starts only from a sample less than 200 ms after the previous one and stops after 400 ms
+  without one (EV_MAX_INTERVAL, ev_control.cpp): after such a gap a new heading, new reset_counter or
+  not, can get in only through the gate against the yaw EKF2 holds.
+Measured on PX4 SITL (tests/sitl/PX4.md): the REAL32 set refused ("param types mismatch"), 620
+answered UNSUPPORTED, a NaN-position ODOMETRY left the yaw at the compass's, a finite one with the
+compass on moved the yaw 30 deg in about 8 s (fusion, no snap), with EKF2_MAG_TYPE 5 the first sample
+snapped; a new reset_counter in a continuous stream snapped 90 deg within 1 s; a 90 deg change with the
+same counter was not reset within 8 s (EKF2's timed reset, EKF2_NOAID_TOUT, is therefore not modelled).
 The fusion itself is a scalar Kalman update of the yaw (a model, not EKF2's 24-state algebra).
 
 It sends HEARTBEAT (MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4: the SIH quadrotor of the SITL runs),
@@ -50,7 +58,8 @@ from sim.autopilot import DEFAULT_PARAMS, TILT_ALIGN_S, SimAutopilot
 EV_CTRL_YAW = 8
 MAG_TYPE_NONE = 5
 HDG_GATE_SD = 2.6
-NOAID_TIMEOUT_S = 5.0
+EV_START_INTERVAL_S = 0.2          # EV_MAX_INTERVAL: a sample starts EV fusion only this soon after the previous one
+EV_STOP_S = 0.4                    # 2 * EV_MAX_INTERVAL without a sample stops it
 GYRO_NOISE_RAD_S = 0.015            # EKF2_GYR_NOISE: the yaw variance grows by its square per second
 
 PX4_FACTORY_PARAMS: dict[str, tuple[int, float]] = {
@@ -81,13 +90,18 @@ class Ekf2EvYaw:
     ev_yaw: bool = False
     reset_counter: int = 0                   # EKF2's previous sample's (0 before any)
     last_fuse_s: float | None = None
+    last_sample_s: float | None = None
+    stops: int = 0                           # EV yaw stopped for want of samples
     resets: int = 0
     fused: int = 0
     rejected: int = 0
     refused_frame: int = 0                   # samples refused as not NED on a GPS vehicle with its yaw aligned
 
-    def predict(self, dt_s: float) -> None:
+    def predict(self, now: float, dt_s: float) -> None:
         self.var_rad2 += GYRO_NOISE_RAD_S ** 2 * dt_s
+        if self.ev_yaw and self.last_sample_s is not None and now - self.last_sample_s > EV_STOP_S:
+            self.ev_yaw = False
+            self.stops += 1
 
     def align_from_mag(self, mag_yaw_deg: float) -> None:
         """The magnetometer aligns the yaw at tilt alignment (EKF2_MAG_TYPE not None) and fuses it while EV yaw is off."""
@@ -112,7 +126,8 @@ class Ekf2EvYaw:
 
     def sample(self, now: float, yaw_deg: float, var_rad2: float, frame_ned: bool, reset_counter: int, gps: bool) -> None:
         ev_reset = reset_counter != self.reset_counter
-        self.reset_counter = reset_counter
+        recent = self.last_sample_s is not None and now - self.last_sample_s < EV_START_INTERVAL_S
+        self.reset_counter, self.last_sample_s = reset_counter, now
         if gps and self.yaw_align and not frame_ned:
             self.refused_frame += 1
             self.ev_yaw = False
@@ -120,8 +135,10 @@ class Ekf2EvYaw:
         if self.ev_yaw:
             if ev_reset:
                 self._reset(yaw_deg, var_rad2, now)
-            elif not self._fuse(yaw_deg, var_rad2, now) and self.last_fuse_s is not None and now - self.last_fuse_s > NOAID_TIMEOUT_S:
-                self._reset(yaw_deg, var_rad2, now)       # "EV yaw fusion failing, resetting"
+            else:
+                self._fuse(yaw_deg, var_rad2, now)
+            return
+        if not recent:
             return
         if frame_ned and self.yaw_align:
             self.ev_yaw = self._fuse(yaw_deg, var_rad2, now)
@@ -155,7 +172,7 @@ class SimPx4Autopilot(SimAutopilot):
 
     def poll(self, now: float) -> None:
         dt = max(0.0, now - self._last_poll_s)
-        self.ekf2.predict(dt)
+        self.ekf2.predict(now, dt)
         if self.active_mag_type != MAG_TYPE_NONE and now - self.boot_s >= TILT_ALIGN_S:
             self.ekf2.align_from_mag(self.true_yaw_deg)
         super().poll(now)

@@ -56,6 +56,7 @@ def test_ekf2_refuses_yaw_in_a_frame_other_than_ned_on_a_gps_vehicle_aligned_by_
     """A NaN position (our earlier ODOMETRY) leaves the sample's frame FRD: refused; a finite one is NED."""
     e = Ekf2EvYaw()
     e.align_from_mag(100.0)
+    e.sample(9.9, 101.0, math.radians(0.5) ** 2, frame_ned=True, reset_counter=1, gps=True)      # the stream's first: no start
     e.sample(10.0, 101.0, math.radians(0.5) ** 2, frame_ned=False, reset_counter=1, gps=True)
     assert e.refused_frame == 1 and not e.ev_yaw and e.yaw_deg == 100.0
     e.sample(10.1, 101.0, math.radians(3.0) ** 2, frame_ned=True, reset_counter=1, gps=True)
@@ -67,20 +68,39 @@ def test_with_the_compass_on_a_heading_outside_the_gate_never_gets_in_and_withou
     e.align_from_mag(0.0)                                  # the compass aligned the yaw (5 deg sigma)
     sigma_rad = math.radians(3.0)
     off_deg = math.degrees(HDG_GATE_SD * math.sqrt(e.var_rad2 + sigma_rad ** 2)) + 5.0
-    e.sample(10.0, off_deg, sigma_rad ** 2, frame_ned=True, reset_counter=1, gps=True)
+    for t in (9.9, 10.0):
+        e.sample(t, off_deg, sigma_rad ** 2, frame_ned=True, reset_counter=1, gps=True)
     assert not e.ev_yaw and e.rejected == 1 and e.yaw_deg == 0.0
     m = Ekf2EvYaw()                                        # EKF2_MAG_TYPE 5: nothing else aligned the yaw
-    m.sample(10.0, off_deg, sigma_rad ** 2, frame_ned=True, reset_counter=1, gps=True)
+    for t in (9.9, 10.0):
+        m.sample(t, off_deg, sigma_rad ** 2, frame_ned=True, reset_counter=1, gps=True)
     assert m.ev_yaw and m.yaw_align and m.resets == 1 and m.yaw_deg == off_deg
 
 
-def test_a_new_reset_counter_snaps_ekf2s_yaw_and_an_old_one_is_gated():
+def stream(e, t0, t1, yaw_deg, counter, dt=0.1):
+    t = t0
+    while t < t1 - 1e-9:
+        e.predict(t, dt)
+        e.sample(t, yaw_deg, 0.05 ** 2, frame_ned=True, reset_counter=counter, gps=True)
+        t += dt
+
+
+def test_a_new_reset_counter_snaps_ekf2s_yaw_in_a_continuous_stream_and_an_old_one_is_gated():
     e = Ekf2EvYaw()
-    e.sample(10.0, 10.0, 0.05 ** 2, frame_ned=True, reset_counter=1, gps=True)
-    e.sample(11.0, 100.0, 0.05 ** 2, frame_ned=True, reset_counter=1, gps=True)       # 90 deg, same counter: rejected
-    assert e.yaw_deg == 10.0 and e.rejected == 1
-    e.sample(11.1, 100.0, 0.05 ** 2, frame_ned=True, reset_counter=2, gps=True)       # a new alignment's counter
+    stream(e, 9.9, 10.05, 10.0, 1)
+    stream(e, 10.1, 18.0, 100.0, 1)                       # 90 deg, same counter: rejected for 8 s (as on SITL)
+    assert e.ev_yaw and abs(e.yaw_deg - 10.0) < 1e-6 and e.rejected > 70
+    stream(e, 18.0, 18.15, 100.0, 2)                      # a new alignment's counter
     assert e.yaw_deg == 100.0 and e.resets == 2
+
+
+def test_after_a_gap_of_400_ms_a_new_counter_snaps_nothing_and_the_new_heading_is_gated():
+    e = Ekf2EvYaw()
+    stream(e, 9.9, 12.0, 10.0, 1)
+    e.predict(12.5, 0.5)                                  # no sample for 0.6 s: EV yaw stops
+    assert not e.ev_yaw and e.stops == 1
+    stream(e, 12.5, 14.0, 100.0, 2)
+    assert abs(e.yaw_deg - 10.0) < 1e-6 and not e.ev_yaw and e.resets == 1
 
 
 def test_the_service_feeds_the_simulated_px4s_ekf2_through_odometry_after_620_is_unsupported(tmp_path):
