@@ -32,10 +32,14 @@ same counter was not reset within 8 s (EKF2's timed reset, EKF2_NOAID_TOUT, is t
 The fusion itself is a scalar Kalman update of the yaw (a model, not EKF2's 24-state algebra).
 
 It sends HEARTBEAT (MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4: the SIH quadrotor of the SITL runs),
-ATTITUDE (EKF2's yaw), HIL_STATE_QUATERNION (SIH's ground truth) and LOCAL_POSITION_NED.
+ATTITUDE (EKF2's yaw; roll and pitch rates with PX4 SIH's gyro noise on the ground, ATTITUDE_RATE_NOISE_DPS,
+so the service's default stillness limit of 0.5 deg/s sees motion in a quarter of them, as on SITL),
+HIL_STATE_QUATERNION (SIH's ground truth) and LOCAL_POSITION_NED; no RAW_IMU (PX4's onboard link sends
+HIGHRES_IMU).
 """
 
 import math
+import random
 import struct
 from dataclasses import dataclass
 
@@ -60,6 +64,7 @@ MAG_TYPE_NONE = 5
 HDG_GATE_SD = 2.6
 EV_START_INTERVAL_S = 0.2          # EV_MAX_INTERVAL: a sample starts EV fusion only this soon after the previous one
 EV_STOP_S = 0.4                    # 2 * EV_MAX_INTERVAL without a sample stops it
+ATTITUDE_RATE_NOISE_DPS = 0.33     # PX4 SIH on the ground: max(|roll rate|, |pitch rate|) median 0.35 deg/s (PX4.md)
 GYRO_NOISE_RAD_S = 0.015            # EKF2_GYR_NOISE: the yaw variance grows by its square per second
 
 PX4_FACTORY_PARAMS: dict[str, tuple[int, float]] = {
@@ -161,6 +166,7 @@ class SimPx4Autopilot(SimAutopilot):
         self.gps = gps
         self.ekf2 = Ekf2EvYaw()
         self.refused_param_sets: list[str] = []
+        self._rate_noise = random.Random(sysid)
 
     def _value(self, name: str) -> float:
         return float(self.px4_params[name][1])
@@ -188,7 +194,9 @@ class SimPx4Autopilot(SimAutopilot):
         if now >= n["att"]:
             n["att"] = now + 0.25
             yaw = math.radians(self.ekf2.yaw_deg) if self.ekf2.yaw_align or self.ekf2.ev_yaw else 0.0
-            self._send_all(self.mav.attitude_encode(boot_ms, 0.0, 0.0, math.atan2(math.sin(yaw), math.cos(yaw)), 0.0, 0.0, math.radians(rate_dps)))
+            roll_rate, pitch_rate = (math.radians(self._rate_noise.gauss(0.0, ATTITUDE_RATE_NOISE_DPS)) for _ in range(2))
+            self._send_all(self.mav.attitude_encode(boot_ms, 0.0, 0.0, math.atan2(math.sin(yaw), math.cos(yaw)), roll_rate, pitch_rate,
+                                                    math.radians(rate_dps)))
         if now >= n["sim"]:
             n["sim"] = now + 0.25
             half = 0.5 * math.radians(self.true_yaw_deg)

@@ -103,8 +103,34 @@ def test_after_a_gap_of_400_ms_a_new_counter_snaps_nothing_and_the_new_heading_i
     assert abs(e.yaw_deg - 10.0) < 1e-6 and not e.ev_yaw and e.resets == 1
 
 
-def test_the_service_feeds_the_simulated_px4s_ekf2_through_odometry_after_620_is_unsupported(tmp_path):
+PX4_STILLNESS = {"max_rate_dps": 2.0}      # above PX4 SIH's ATTITUDE rate noise (tests/sitl/px4_harness.py)
+
+
+def test_with_the_default_stillness_limit_px4s_rate_noise_never_reads_as_still(tmp_path):
+    """The shipped configs wait for 10 s of stillness (auto_align.stationary_s) before they move the stages."""
     b = bundle(tmp_path, service={"autopilot": "px4"})
+    longest = {"s": 0.0}
+
+    def watch(s):
+        longest["s"] = max(longest["s"], s.vehicle.still_for_s(s.clock.monotonic_s()))
+        return False
+
+    try:
+        serve_until(b, watch, max_s=30.0)
+        assert 0.0 < longest["s"] < 10.0
+    finally:
+        b.close()
+    (tmp_path / "b").mkdir()
+    c = bundle(tmp_path / "b", service={"autopilot": "px4", "stillness": PX4_STILLNESS})
+    try:
+        serve_until(c, lambda s: False, max_s=20.0)
+        assert c.service.vehicle.still_for_s(c.service.clock.monotonic_s()) > 10.0
+    finally:
+        c.close()
+
+
+def test_the_service_feeds_the_simulated_px4s_ekf2_through_odometry_after_620_is_unsupported(tmp_path):
+    b = bundle(tmp_path, service={"autopilot": "px4", "stillness": PX4_STILLNESS})
     try:
         after(b, 1.0, lambda now: b.ground_station.start(laps=1))
         serve_until(b, lambda s: s.alignment_done())

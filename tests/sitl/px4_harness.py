@@ -26,6 +26,16 @@ GCS_UDP_PORT, OBSERVER_UDP_PORT = 14552, 14553
 AIRFRAME = "10040"
 MODEL = "sihsim_quadx"
 TRUTH_RATE_HZ = 4
+GCS_STREAM_RATES_HZ = {"POSITION_TARGET_LOCAL_NED": 2, "LOCAL_POSITION_NED": 5, "GLOBAL_POSITION_INT": 5, "ATTITUDE": 10,
+                       "ATTITUDE_QUATERNION": 2, "ATTITUDE_TARGET": 2, "SERVO_OUTPUT_RAW_0": 2, "RC_CHANNELS": 2, "OPTICAL_FLOW_RAD": 0}
+"""PX4 SITL's GCS link streams six messages at 50 Hz (px4-rc.mavlink, a 4 MB/s UDP link); MAVProxy, a
+Python router, does not keep up and drops at random, ours among them: measured, of about 40 messages
+of the service's (1/191) 8 reached the ground station through MAVProxy, 36 straight from PX4's port.
+These rates are a telemetry radio's, what a ground station gets on a vehicle."""
+STILL_MAX_RATE_DPS = 2.0
+"""service.stillness.max_rate_dps for PX4 SIH: its ATTITUDE roll and pitch rates on the ground, disarmed,
+are gyro noise of median 0.35 deg/s, 99th percentile 0.93, max 1.20 (2667 samples, PX4.md); at the
+default 0.5 a quarter of the samples read as motion and the service never finds the vehicle still."""
 
 
 def px4_binary() -> Path | None:
@@ -77,6 +87,8 @@ class Px4Sitl:
         self._wait_text("Startup script returned successfully", 90.0)
         for port in (PX4_ONBOARD_PORT, PX4_GCS_PORT):
             self.shell("mavlink", "stream", "-u", str(port), "-s", "HIL_STATE_QUATERNION", "-r", str(TRUTH_RATE_HZ))
+        for stream, rate_hz in GCS_STREAM_RATES_HZ.items():
+            self.shell("mavlink", "stream", "-u", str(PX4_GCS_PORT), "-s", stream, "-r", str(rate_hz))
 
     def _wait_text(self, text: str, timeout_s: float) -> None:
         end = time.monotonic() + timeout_s
