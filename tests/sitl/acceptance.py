@@ -157,10 +157,15 @@ def main(argv=None) -> int:
         # ---- QGC's broadcast parameter list (PARAM_REQUEST_LIST to component 0) ----------------
         t_list = time.time()
         gcs.send(gcs.mav.param_request_list_encode(1, 0))
-        wait_for(lambda: len({i for tt, c, n, i, k in gcs.seen.params if tt >= t_list and c == TARGET[1]}) >= len(live_settings.LIVE_SETTINGS), 60,
-                 "every NF_* PARAM_VALUE after a PARAM_REQUEST_LIST to component 0")
+        try:
+            wait_for(lambda: len({i for tt, c, n, i, k in gcs.seen.params if tt >= t_list and c == TARGET[1]}) >= len(live_settings.LIVE_SETTINGS),
+                     60, "every NF_* PARAM_VALUE after a PARAM_REQUEST_LIST to component 0")
+            complete = True
+        except TimeoutError as exc:     # recorded (the tests assert the whole list), and the later phases still run
+            print(exc, flush=True)
+            complete = False
         ours = [(n, i, k) for tt, c, n, i, k in gcs.seen.params if tt >= t_list and c == TARGET[1]]
-        figures["param_list_broadcast"] = {"names": sorted({n for n, _, _ in ours}), "indices": sorted({i for _, i, _ in ours}),
+        figures["param_list_broadcast"] = {"complete": complete, "names": sorted({n for n, _, _ in ours}), "indices": sorted({i for _, i, _ in ours}),
                                            "counts": sorted({k for _, _, k in ours}),
                                            "autopilot_params": len({n for tt, c, n, i, k in gcs.seen.params if tt >= t_list and c == 1})}
         print("param list (broadcast):", figures["param_list_broadcast"], flush=True)
