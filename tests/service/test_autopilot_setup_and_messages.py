@@ -89,13 +89,13 @@ def test_px4_command_and_odometry_content():
     assert math.isclose(o.pose_covariance[20], math.radians(1.0) ** 2, rel_tol=1e-6) and math.isnan(o.pose_covariance[0])
 
 
-def test_run_with_px4_says_once_at_start_that_px4_firmware_is_untested(tmp_path):
+def test_run_with_px4_says_once_at_start_what_px4_sitl_did_not_pass(tmp_path):
     b = bundle(tmp_path, service={"autopilot": "px4"})
     try:
         serve_until(b, lambda s: False, max_s=2.0)
-        said = [e for e in b.events if "PX4 firmware" in e]
-        assert said == ["service.autopilot px4: not tested against PX4 firmware (only against our simulated autopilot; "
-                        "docs/service.md, PX4 SITL)"]
+        said = [e for e in b.events if "PX4 SITL" in e]
+        assert said == ["service.autopilot px4: tested against PX4 SITL in part; QGC's parameter list loses some NF_* through PX4's "
+                        "forwarding, and the stillness limit must exceed the vehicle's rate noise (docs/service.md, Measured on PX4 SITL)"]
     finally:
         b.close()
 
