@@ -52,8 +52,9 @@ class ArduPilot(Autopilot):
 class PX4(Autopilot):
     kind = AutopilotKind.PX4
     params_bytewise = True
-    firmware_caveat = ("service.autopilot px4: tested against PX4 SITL in part; QGC's parameter list loses some NF_* through PX4's "
-                       "forwarding, and the stillness limit must exceed the vehicle's rate noise (docs/service.md, Measured on PX4 SITL)")
+    firmware_caveat = ("service.autopilot px4: tested against PX4 SITL in part; a re-alignment did not take there, QGC's parameter list "
+                       "and acks lose messages through PX4's forwarding, and the stillness limit must exceed the vehicle's rate noise "
+                       "(docs/service.md, Measured on PX4 SITL)")
 
     def heading_message(self, mav, usec, heading_deg, sigma_deg, reset_counter, sysid, compid, command_ok):
         """command_ok: whether PX4 accepted MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE (None: not yet known);

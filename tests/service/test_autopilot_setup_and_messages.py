@@ -94,8 +94,9 @@ def test_run_with_px4_says_once_at_start_what_px4_sitl_did_not_pass(tmp_path):
     try:
         serve_until(b, lambda s: False, max_s=2.0)
         said = [e for e in b.events if "PX4 SITL" in e]
-        assert said == ["service.autopilot px4: tested against PX4 SITL in part; QGC's parameter list loses some NF_* through PX4's "
-                        "forwarding, and the stillness limit must exceed the vehicle's rate noise (docs/service.md, Measured on PX4 SITL)"]
+        assert said == ["service.autopilot px4: tested against PX4 SITL in part; a re-alignment did not take there, QGC's parameter "
+                        "list and acks lose messages through PX4's forwarding, and the stillness limit must exceed the vehicle's rate "
+                        "noise (docs/service.md, Measured on PX4 SITL)"]
     finally:
         b.close()
 
