@@ -30,6 +30,7 @@ from companion.domain.shipped import shipped_config_dir
 from companion.domain.yaml_fields import Fields, load_yaml_mapping
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.storage.calibration_file import load_accel_calibration
+from sim.stage_vibration import GyroSignalChain, StageVibration
 
 Vec3 = tuple[float, float, float]
 
@@ -49,6 +50,14 @@ class GyroNoise:
     outlier_probability: float
     outlier_magnitude_dps: float
     vibration_noise_dps: float
+    """Legacy broadband term: white, per sample at the simulation rate, whenever a coil is energised
+    (an assumption that depends on no step rate or filter; 0 where stage_vibration models the stage)."""
+    stage_vibration: StageVibration = StageVibration()
+    """The stage's shaking while its stepper turns (sim/stage_vibration.py): tones at the electrical
+    frequency's harmonics and a named broadband density."""
+    signal_chain: GyroSignalChain | None = None
+    """The chip's filters, ODR and the driver's decimation (None: a recorded sample is the exact mean of
+    its interval, a boxcar)."""
 
     @property
     def g_sensitivity_sd_dps_per_g(self) -> float:
@@ -134,6 +143,8 @@ def load_noise_profile(name_or_path) -> NoiseProfile:
         outlier_probability=g.number("outlier_probability", min_value=0.0, max_value=0.1),
         outlier_magnitude_dps=g.number("outlier_magnitude_dps", min_value=0.0),
         vibration_noise_dps=g.number("vibration_noise_dps", min_value=0.0),
+        stage_vibration=_stage_vibration(g),
+        signal_chain=_signal_chain(g),
     )
     g.reject_unknown()
     a = root.section("accel")
@@ -176,6 +187,45 @@ def _unit_calibration(f: Fields, profile: Path) -> AccelUnitCalibration:
     )
     f.reject_unknown()
     return unit
+
+
+def _stage_vibration(g: Fields) -> StageVibration:
+    """gyro.stage_vibration (optional): electrical_harmonics_dps, a list of [x, y, z] amplitudes (deg/s)
+    of harmonics 1, 2, .. of the electrical frequency; broadband_dps_rthz, a white density."""
+    if not g.has("stage_vibration"):
+        g.raw("stage_vibration", None)
+        return StageVibration()
+    f = g.section("stage_vibration")
+    rows = f.raw("electrical_harmonics_dps", [])
+    if not isinstance(rows, list):
+        raise f.error("electrical_harmonics_dps", f"must be a list of [x, y, z] amplitudes, got {rows!r}")
+    sub = Fields({f"{i}": r for i, r in enumerate(rows)}, f.where, f.key("electrical_harmonics_dps"))
+    harmonics = tuple(sub.vector3(f"{i}", min_value=0.0) for i in range(len(rows)))
+    out = StageVibration(harmonics, f.number("broadband_dps_rthz", 0.0, min_value=0.0))
+    f.reject_unknown()
+    return out
+
+
+def _signal_chain(g: Fields) -> GyroSignalChain | None:
+    """gyro.signal_chain (optional): odr_hz, aaf_bandwidth_hz / aaf_order, ui_bandwidth_hz / ui_order
+    (null bandwidth: no such filter), fifo_mean (the driver's mean of the ODR samples)."""
+    if not g.has("signal_chain"):
+        g.raw("signal_chain", None)
+        return None
+    f = g.section("signal_chain")
+    try:
+        chain = GyroSignalChain(
+            odr_hz=f.number("odr_hz", positive=True),
+            aaf_bandwidth_hz=_optional_positive(f, "aaf_bandwidth_hz"),
+            aaf_order=f.integer("aaf_order", 2, min_value=1, max_value=3),
+            ui_bandwidth_hz=_optional_positive(f, "ui_bandwidth_hz"),
+            ui_order=f.integer("ui_order", 1, min_value=1, max_value=3),
+            fifo_mean=f.boolean("fifo_mean", True),
+        )
+    except ValueError as e:
+        raise ConfigError(f"{f.where}: {e}") from None
+    f.reject_unknown()
+    return chain
 
 
 def _optional_positive(f: Fields, name: str) -> float | None:

@@ -29,6 +29,7 @@ from sim.home_switch import SimHomeSwitch
 from sim.noise_profile import NoiseProfile, load_noise_profile
 from sim.rotations import heading_of_x_deg, rot_x, rot_y, rot_z
 from sim.scenario import SimScenario
+from sim.stage_vibration import tone_readings_dps
 from sim.sensor_noise import SensorNoise
 from sim.temperature import SensorTemperature
 from sim.turntable import SimStepper, StepperSpec
@@ -49,8 +50,8 @@ class SimWorld:
         self.scenario = scenario
         self.profile = profile if profile is not None else load_noise_profile(scenario.profile)
         self.clock = PacedClock() if scenario.real_time else VirtualClock()
-        streams = np.random.default_rng(scenario.seed).spawn(9)
-        unit_rng, gyro_rng, accel_rng, event_rng, vehicle_rng, stepper_rng, temp_rng, switch_rng, array_rng = streams
+        streams = np.random.default_rng(scenario.seed).spawn(10)
+        unit_rng, gyro_rng, accel_rng, event_rng, vehicle_rng, stepper_rng, temp_rng, switch_rng, array_rng, vibration_rng = streams
         self._event_rng = event_rng
         self._temp_rng = temp_rng
         g = self.profile.gyro
@@ -63,6 +64,11 @@ class SimWorld:
         self.gyro_noise = chip0.noise
         self.chips += draw_array_chips(g, scenario.gyro_count, array_rng)
         self._array_temp_rng = array_rng.spawn(1)[0] if scenario.gyro_count > 1 else None
+        # The stage's vibration while it turns (sim/stage_vibration.py): the rig's phase of each tone
+        # (drawn once: a property of this unit) and the broadband part's stream; the tenth stream, so the
+        # first nine (every other draw of a seed) are what they were before it existed.
+        self._vibration_rng = vibration_rng
+        self.vibration_phases_rad = vibration_rng.uniform(0.0, 2.0 * np.pi, (len(g.stage_vibration.electrical_harmonics_dps), 3))
         a = self.profile.accel
         self.accel_noise = SensorNoise(a.white_noise_mps2_rthz, a.bias_instability_mps2, a.random_walk_mps2_rts, 0.0, accel_rng)
         self.temperature = SensorTemperature(scenario.temperature)
@@ -142,7 +148,8 @@ class SimWorld:
         problem = wrap_problem(self.turning_spec, (float(leg.output(np.array([end_s]), self.turning_spec)[0]), leg.output0))
         if problem is not None:
             raise TurntableError(problem)
-        block = self.readings(t, dt, yaw_deg=angle_deg, table_rate_dps=rate_dps)
+        stepping = (t0, float(self.yaw.motor_steps), 1.0 / float(step_period_s), leg.direction)
+        block = self.readings(t, dt, yaw_deg=angle_deg, table_rate_dps=rate_dps, stepping=stepping)
         issued = leg.issued(t)
         if leg.stalled(self.turning_spec):
             self.yaw.missed_steps += abs(int(steps))
@@ -177,18 +184,21 @@ class SimWorld:
         g_ned[:, 2] -= heave / STANDARD_GRAVITY_MPS2
         return g_ned, turn_ned_dps - np.cross(delta, self.earth_rate_ned_dps) + rate_dps
 
-    def readings(self, t: np.ndarray, dt: float, yaw_deg: np.ndarray | None = None, table_rate_dps: np.ndarray | None = None) -> ImuBlock:
+    def readings(self, t: np.ndarray, dt: float, yaw_deg: np.ndarray | None = None, table_rate_dps: np.ndarray | None = None,
+                 stepping: tuple[float, float, float, int] | None = None) -> ImuBlock:
         """S-frame gyro and accelerometer readings at times t (ascending, not before the last reading),
         white noise for a sample period dt; does not move the clock (register emulations use it).
         yaw_deg (n,), table_rate_dps (n,): the yaw stage's true angle and mean rate at each sample while
-        it turns (acquire_turning); None: it stands at its current angle."""
+        it turns (acquire_turning); None: it stands at its current angle. stepping: (t0_s, motor0_steps,
+        full-step rate Hz, direction) of the yaw stepper's steps during these samples, for the stage's
+        vibration (profile gyro.stage_vibration); None: no steps issued."""
         t = np.asarray(t, dtype=float)
         if yaw_deg is None:
             g_s, w_s = self.still_frames(t)
         else:
             g_s, w_s = self._turning_frames(t, np.asarray(yaw_deg, dtype=float), np.asarray(table_rate_dps, dtype=float))
         temp = self.temperature.temp_c(t)
-        gyro, array = self._gyro_readings(t, dt, w_s, g_s, temp)
+        gyro, array = self._gyro_readings(t, dt, w_s, g_s, temp, stepping)
         accel = self._accel_reading(t, dt, g_s, temp)
         temp_meas = self._temp_reading(temp, self._temp_rng)
         if array is None:
@@ -237,19 +247,36 @@ class SimWorld:
         tangential = np.outer(alpha, np.array([-r[1], r[0], 0.0]))  # z x r, times alpha
         return centripetal + tangential
 
-    def _gyro_readings(self, t, dt, w_s, g_s, temp) -> tuple[np.ndarray, np.ndarray | None]:
+    def _gyro_readings(self, t, dt, w_s, g_s, temp, stepping=None) -> tuple[np.ndarray, np.ndarray | None]:
         """Chip 0's reading (n, 3) and, for an array, every chip's (n, G, 3) (chip 0 first): each chip's own
-        constants and noise on the shared rate, gravity, temperature and coil vibration."""
+        constants and noise on the shared rate, gravity, temperature and coil vibration (the legacy white
+        term whenever a coil is energised; the stage's tones and broadband part while steps are issued)."""
         g = self.profile.gyro
         n = t.shape[0]
         vibration = None
         if self.coils_energised and g.vibration_noise_dps > 0:
             vibration = self._event_rng.standard_normal((n, 3)) * g.vibration_noise_dps
+        if stepping is not None and g.stage_vibration.active:
+            shake = self.stage_vibration_dps(t, dt, stepping)
+            vibration = shake if vibration is None else vibration + shake
         ref = self.scenario.gyro_reference_temp_c
         out = [chip_reading(g, chip, t, dt, w_s, g_s, temp, ref, vibration) for chip in self.chips]
         if len(out) == 1:
             return out[0], None
         return out[0], np.stack(out, axis=1)
+
+    def stage_vibration_dps(self, t: np.ndarray, dt: float, stepping: tuple[float, float, float, int]) -> np.ndarray:
+        """(n, 3) the stage's vibration as the gyro records it at times t (sim/stage_vibration.py): the
+        tones through the profile's signal chain, plus the broadband density's white part, D / sqrt(dt)
+        per sample. Common to every chip of an array (one stage shakes them all)."""
+        g = self.profile.gyro
+        t0, motor0, step_rate_hz, direction = stepping
+        out = tone_readings_dps(t, t0, motor0, step_rate_hz, direction, g.stage_vibration, self.vibration_phases_rad,
+                                g.signal_chain, 1.0 / dt)
+        d = g.stage_vibration.broadband_dps_rthz
+        if d > 0:
+            out = out + self._vibration_rng.standard_normal((t.shape[0], 3)) * d / np.sqrt(dt)
+        return out
 
     def _accel_reading(self, t, dt, g_s, temp) -> np.ndarray:
         a = self.profile.accel

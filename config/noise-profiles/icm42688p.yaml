@@ -6,7 +6,12 @@
 # rate random walk or linear-acceleration sensitivity; ours are assumptions, stated as such:
 # bias instability 5 deg/h = 1.39e-3 deg/s (a consumer MEMS gyro of this class), drift onset 2000 s
 # (K = 1.39e-3 * sqrt(3/2000) = 5.4e-5 deg/s/sqrt(s)), g-sensitivity 1-sigma 0.05 deg/s/g
-# (half the MPU-9250's data-sheet 0.1; max = sigma * sqrt(3)), coil vibration as the MPU-9250 profile's.
+# (half the MPU-9250's data-sheet 0.1; max = sigma * sqrt(3)). The stage's vibration while the yaw stepper
+# turns is modelled from its physics (sim/stage_vibration.py, docs/carousel.md "The stage's vibration"): tones
+# at the harmonics of the 28BYJ-48's electrical frequency (full-step rate / 4) through this chip's signal
+# chain, plus a broadband density; the amplitudes are OUR ASSUMPTIONS until measured on the rig
+# (`north-finder allan` of a turning recording, docs/carousel.md says how). The old white figure
+# (vibration_noise_dps 0.05 per sample, copied from the MPU-9250 profile) is 0 here; the benchmark shows both.
 # Temperature behaviour: the per-axis coefficients below are within the +-0.005 deg/s/degC limit (a
 # typical unit, our assumption); the rig's temperature profile is the scenario's. Accelerometer: the
 # turntable's ADXL355 (docs/hardware.md says why the ICM-42688-P's own is not used).
@@ -29,7 +34,21 @@ gyro:
   g_sensitivity_max_dps_per_g: 0.0866
   outlier_probability: 0.0
   outlier_magnitude_dps: 0.0
-  vibration_noise_dps: 0.05
+  vibration_noise_dps: 0.0   # the legacy white term (was 0.05, an unmeasured assumption); the stage's shaking is below
+  stage_vibration:           # ASSUMPTIONS of the rig (amplitudes at the gyro's input, S-frame x, y, z, deg/s)
+    electrical_harmonics_dps:
+      - [0.02, 0.02, 0.10]   # f_e = step rate / 4 (84.9 Hz at 10 rpm)
+      - [0.02, 0.02, 0.10]   # 2 f_e
+      - [0.0, 0.0, 0.0]      # 3 f_e
+      - [0.05, 0.05, 0.30]   # 4 f_e = the step frequency (339.6 Hz at 10 rpm)
+    broadband_dps_rthz: 1.0e-3   # ASSUMPTION: half the chip's own white density, to be measured
+  signal_chain:              # the ICM-42688-P driver's defaults (companion/hardware/icm42688p.py Icm42688pSettings)
+    odr_hz: 1000             # gyro_odr 6
+    aaf_bandwidth_hz: 213    # aaf_delt 5 (data sheet section 5.3 table)
+    aaf_order: 2             # our reading (the data sheet gives the bandwidth table, not the order)
+    ui_bandwidth_hz: 250     # ui_filter_bw 1: max(400, ODR) / 4
+    ui_order: 2              # ui_filter_order 1 = 2nd order
+    fifo_mean: true          # read_mode fifo: the mean of the ODR samples since the last read
 accel:
   lsb_per_g: 256000
   range_g: 2.0
