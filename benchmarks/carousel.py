@@ -7,6 +7,9 @@ it, measured by switching one error term off in the simulator at a time.
 
 A profile name `part-xN` is an array of N chips of the part (simulation.gyro_count; its bound is the
 part's over N: independent chips, an upper bound since co-mounted chips share temperature and the table).
+A suffix `+white05` (e.g. `icm42688p+white05`) runs the part under the old vibration assumption: no stage
+vibration model (sim/stage_vibration.py), the legacy white 0.05 deg/s per sample whenever a coil is
+energised, so a reader sees what a row rests on.
 
 Each run: a fresh simulated rig (seed 9000 + i: unit constants, noise, temperature), leveled, then laps of
 the schedule through the real procedure in virtual time (sim/monte_carlo.simulate_dwells; the carousel's
@@ -29,11 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from companion.northfinding.circular import wrap_180
+from companion.northfinding.dwell_stats import summarise_dwells
 from companion.northfinding.methods import estimate_heading
 from companion.procedure.carousel import carousel_schedule
 from companion.procedure.schedule import ordered_schedule
 from sim.monte_carlo import simulate_dwells
 from sim.noise_profile import load_noise_profile
+from sim.stage_vibration import StageVibration
 
 from sensors import HEADING, bound_hours, fmt, median_interval, rms_time, scenario  # noqa: E402  (benchmarks/ is the script's directory)
 
@@ -45,8 +50,24 @@ LIMITS = {
     "no flicker": {"bias_instability_dps": (0.0,) * 3, "rate_random_walk_dps_rts": (0.0,) * 3},
     "no temperature coefficient": {"temp_coefficient_dps_per_c": (0.0,) * 3},
     "no g-sensitivity": {"g_sensitivity_max_dps_per_g": 0.0},
-    "no coil vibration": {"vibration_noise_dps": 0.0},
+    "no coil vibration": {"vibration_noise_dps": 0.0, "stage_vibration": StageVibration()},
+    "no stage tones (broadband only)": {"stage_vibration": "broadband only"},
+    "no stage broadband (tones only)": {"stage_vibration": "tones only"},
 }
+WHITE05 = {"vibration_noise_dps": 0.05, "stage_vibration": StageVibration(), "signal_chain": None}
+"""The old assumption: white 0.05 deg/s per sample whenever a coil is energised, no stage model."""
+
+
+def apply_changes(gyro, changes: dict):
+    """The profile's gyro with `changes` (GyroNoise fields; stage_vibration 'broadband only' / 'tones only'
+    keeps one part of the profile's own stage model)."""
+    changes = dict(changes)
+    sv = changes.get("stage_vibration")
+    if sv == "broadband only":
+        changes["stage_vibration"] = StageVibration((), gyro.stage_vibration.broadband_dps_rthz)
+    elif sv == "tones only":
+        changes["stage_vibration"] = StageVibration(gyro.stage_vibration.electrical_harmonics_dps, 0.0)
+    return replace(gyro, **changes)
 
 
 def schedule_for(name: str, profile):
@@ -60,6 +81,7 @@ def schedule_for(name: str, profile):
 
 def part_and_count(name: str) -> tuple[str, int]:
     """'icm42688p-x4' -> ('icm42688p', 4): an array of that many chips of the part (simulation.gyro_count)."""
+    name = name.split("+", 1)[0]
     if "-x" in name:
         part, count = name.rsplit("-x", 1)
         return part, int(count)
@@ -69,7 +91,9 @@ def part_and_count(name: str) -> tuple[str, int]:
 def one_run(profile_label: str, latitude: float, seed: int, schedule_name: str, cap_h: float, changes: dict):
     profile_name, chips = part_and_count(profile_label)
     profile = load_noise_profile(profile_name)
-    profile = replace(profile, gyro=replace(profile.gyro, **changes))
+    if profile_label.endswith("+white05"):
+        changes = {**WHITE05, **changes}
+    profile = replace(profile, gyro=apply_changes(profile.gyro, changes))
     sched = schedule_for(schedule_name, profile)
     sc = replace(scenario(profile_name, latitude, seed), gyro_count=chips)
     lap_s = simulate_dwells(sc, 1, sched, profile=profile).lap_s
@@ -79,7 +103,7 @@ def one_run(profile_label: str, latitude: float, seed: int, schedule_name: str, 
     err, sig = np.full(laps, np.nan), np.full(laps, np.nan)
     quality, final = "error", (np.nan, np.nan)
     try:
-        r = estimate_heading("kalman", run.dwells, latitude, run.accel_model, sensors=sensors)
+        r = estimate_heading("kalman", summarise_dwells(run.dwells, run.accel_model), latitude, run.accel_model, sensors=sensors)
         f = r.check.sigma_factor if r.quality == "degraded" else 1.0
         n = min(laps, len(r.heading_after_lap_deg))
         err[:n] = wrap_180(np.asarray(r.heading_after_lap_deg[:n]) - run.truth_deg)
