@@ -110,6 +110,14 @@ class CarouselLegStats:
     samples_left_out: int
     chips_left_out: tuple[str, ...] = ()
     """Chips of an array whose samples failed the health check (sensor_health.py), with the reason."""
+    slack_deg: float = float("nan")
+    """How far the table's travel lags the step count's once the leg runs (deg, in the leg's direction),
+    from chip 0's z gyro (leg_slack_deg): the backlash taken up at a reversal plus the rotor's lag within
+    a step; nan when the leg's start count cannot be told from its track."""
+
+    @property
+    def direction(self) -> int:
+        return self.chunks[0].direction if self.chunks else 0
 
     @property
     def turns(self) -> float:
@@ -160,7 +168,107 @@ def summarise_leg(d: Dwell, accel_model: AccelTemperatureModel, latitude_deg: fl
                 continue
             chunks.append(_chunk(t[sel], yaw[sel], roll[sel], pitch[sel], temp[sel], gyro[sel, 0], gyro[sel, 1], t[a], t[b - 1], yaw[a], yaw[b - 1],
                                  step, chip))
-    return CarouselLegStats(d.lap, d.position, float(d.yaw_deg), tuple(chunks), left_out, tuple(chip_problems))
+    slack = leg_slack_deg(t, np.asarray(d.gyro_dps, dtype=float)[:, 2], np.asarray(d.yaw_track_deg, dtype=float))
+    return CarouselLegStats(d.lap, d.position, float(d.yaw_deg), tuple(chunks), left_out, tuple(chip_problems), slack)
+
+
+def leg_start_count_deg(track_deg: np.ndarray) -> float | None:
+    """The step count's yaw before the leg's first step, from its track: the carousel issues step k at
+    t0 + k T and samples at t0 + j dt (j = 1..n), so the first sample holds floor(dt / T) + 1 steps; the
+    per-sample increments are m or m + 1 steps, their difference is one step and their mean dt / T steps.
+    None when the increments do not show a step: not exactly two sizes m and m + 1 steps (a whole number
+    of steps per sample, a track that is not a step count, too few samples)."""
+    inc = np.diff(track_deg)
+    if inc.size < 4:
+        return None
+    core = inc[: max(4, int(0.9 * inc.size))]  # the tail may hold the samples after the last step
+    values = np.unique(np.round(np.abs(core), 9))
+    values = values[values > 0]
+    if values.size != 2:
+        return None
+    step = float(values[1] - values[0])
+    if abs(values[0] / step - round(values[0] / step)) > 1e-6:
+        return None  # not a count of whole steps (m and m + 1 of them)
+    per_sample = float(np.mean(np.abs(core))) / step
+    if not (step > 0 and np.isfinite(per_sample)):
+        return None
+    first = math.floor(per_sample + 1e-9) + 1
+    return float(track_deg[0] - np.sign(core[0]) * first * step)
+
+
+def leg_slack_deg(t_s: np.ndarray, gz_dps: np.ndarray, track_deg: np.ndarray) -> float:
+    """The table's lag behind the step count once the leg runs (deg, positive = behind in the leg's
+    direction): D_k = (count_k - count_start) - integral of gz from the leg's start to t_k, fitted
+    alpha + beta (t_k - t_first) over the leg's last 80 % (the gyro's bias, the Earth's vertical rate and
+    a scale-factor error are linear in time at a constant step rate and go into beta), alpha the lag.
+    nan when the start count is unknown (leg_start_count_deg)."""
+    start = leg_start_count_deg(track_deg)
+    n = t_s.size
+    if start is None or n < 10 or not np.all(np.isfinite(gz_dps)):
+        return float("nan")
+    dt = np.diff(t_s)
+    steps_dt = np.concatenate([[float(np.median(dt))], dt])
+    table = np.cumsum(gz_dps * steps_dt)
+    lag = (track_deg - start) - table
+    sel = slice(n // 5, n)
+    tau = t_s[sel] - t_s[0]
+    a = np.column_stack([np.ones(tau.size), tau])
+    alpha = float(np.linalg.lstsq(a, lag[sel], rcond=None)[0][0])
+    return alpha * float(np.sign(track_deg[-1] - start) or 1.0)
+
+
+def yaw_offset_cross(cross: np.ndarray, delta_deg: float) -> np.ndarray:
+    """A chunk's cross products as if its yaw were psi + delta: every yaw regressor is a linear form in
+    (cos psi, sin psi), so the columns move by a fixed rotation L(delta) (cos, sin; the x basis pair; the
+    y basis pair) and the cross products by L' S L: exact, no sample needed."""
+    if delta_deg == 0.0:
+        return cross
+    c, s = math.cos(math.radians(delta_deg)), math.sin(math.radians(delta_deg))
+    lin = np.eye(N_COLUMNS)
+    lin[_COS, _COS], lin[_SIN, _COS], lin[_COS, _SIN], lin[_SIN, _SIN] = c, -s, s, c
+    for pair in (_EX, _EY):
+        a, b = pair.start, pair.start + 1
+        lin[a, a], lin[b, a], lin[a, b], lin[b, b] = c, s, -s, c
+    return lin.T @ cross @ lin
+
+
+@dataclass(frozen=True)
+class BacklashEstimate:
+    """The yaw offset of the counter-clockwise (negative) legs, deg: the homing mark is approached
+    positively (procedure/homing.py), so the count is exact turning positively and a negative leg's table
+    stands the backlash ahead of its count. From the legs' slack: reversal legs (after a leg the other way)
+    take up backlash + the rotor's lag, a leg after a positive approach (the recording's first, positive)
+    the lag alone; their difference is the backlash."""
+
+    negative_offset_deg: float
+    note: str
+
+
+def estimate_backlash(legs: list[CarouselLegStats]) -> BacklashEstimate:
+    """legs in time order (the recording's). Without a leg that starts without a reversal the lag is not
+    separable and the offset is the reversal legs' median slack (the rotor's lag, a fraction of a step, left
+    in it: say so); with no negative leg or no measured slack, no offset."""
+    if not any(leg.direction < 0 for leg in legs):
+        return BacklashEstimate(0.0, "")
+    reversal: list[float] = []
+    plain: list[float] = []
+    previous = 1  # before the recording: the positive approach to the mark
+    for leg in legs:
+        d = leg.direction
+        if d == 0:
+            continue
+        if np.isfinite(leg.slack_deg):
+            (reversal if d != previous else plain).append(leg.slack_deg)
+        previous = d
+    if not reversal:
+        return BacklashEstimate(0.0, "")
+    taken = float(np.median(reversal))
+    if plain:
+        b = taken - float(np.median(plain))
+        return BacklashEstimate(b, f"yaw backlash measured {b:.3f} deg from the z gyro (slack at {len(reversal)} reversals {taken:.3f} deg, "
+                                   f"without a reversal {float(np.median(plain)):.3f} deg): counter-clockwise legs' yaw moved by it")
+    return BacklashEstimate(taken, f"yaw backlash measured {taken:.3f} deg from the z gyro at {len(reversal)} reversals (no leg without a "
+                                   "reversal: the rotor's lag within a step is in it): counter-clockwise legs' yaw moved by it")
 
 
 def _chunk(t, yaw_deg, roll, pitch, temp, gx, gy, t0, t1, yaw0, yaw1, step_deg, chip=0) -> CarouselChunk:
@@ -208,12 +316,13 @@ class ChunkObservation:
     """q' M^-1 q."""
 
 
-def chunk_observations(leg: CarouselLegStats, latitude_deg: float) -> list[ChunkObservation]:
-    """Each chunk's two axis observations (module docstring), the vertical Earth rate's leak removed."""
+def chunk_observations(leg: CarouselLegStats, latitude_deg: float, negative_yaw_offset_deg: float = 0.0) -> list[ChunkObservation]:
+    """Each chunk's two axis observations (module docstring), the vertical Earth rate's leak removed;
+    a counter-clockwise chunk's yaw moved by negative_yaw_offset_deg (the backlash, estimate_backlash)."""
     vertical = -EARTH_RATE_DPS * np.sin(np.radians(latitude_deg))
     out = []
     for ch in leg.chunks:
-        s = ch.cross
+        s = yaw_offset_cross(ch.cross, negative_yaw_offset_deg) if ch.direction < 0 else ch.cross
         for axis in (0, 1):
             # z_x = g_x + V sin theta = g_x - V a_h[0]; z_y = g_y - V cos theta sin phi = g_y - V a_h[1].
             zcol = _ZX if axis == 0 else _ZY

@@ -20,7 +20,16 @@ from dataclasses import replace
 import numpy as np
 
 from companion.domain.exceptions import MethodInputError
-from companion.northfinding.carousel import ChunkObservation, chip_correlation, chunk_observations, fit_chunks, fit_sums, observation_sums, white_variances
+from companion.northfinding.carousel import (
+    ChunkObservation,
+    chip_correlation,
+    chunk_observations,
+    estimate_backlash,
+    fit_chunks,
+    fit_sums,
+    observation_sums,
+    white_variances,
+)
 from companion.northfinding.circular import wrap_180
 from companion.northfinding.heading_result import HeadingResult, PositionReport
 from companion.northfinding.model_check import (
@@ -52,6 +61,7 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
         raise MethodInputError("no carousel leg (segment taken while the yaw stage turned) to estimate from")
     reasons: dict[tuple[int, int], str] = {}
     obs_by_leg: dict[tuple[int, int], list[ChunkObservation]] = {}
+    backlash = estimate_backlash([d.carousel for d in stats if d.carousel is not None and not d.health.problems()])
     for d in stats:
         key = (d.lap, d.position)
         if d.carousel is None:
@@ -61,7 +71,7 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
         if problems:
             reasons[key] = "sensor fault: " + "; ".join(problems)
             continue
-        obs = chunk_observations(d.carousel, latitude_deg)
+        obs = chunk_observations(d.carousel, latitude_deg, backlash.negative_offset_deg)
         if not obs:
             reasons[key] = f"leg of {d.carousel.turns:.2f} turns gave no chunk to demodulate (too few samples or too little yaw travel)"
             continue
@@ -109,7 +119,7 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
            if n_chips > 1 else "") + "; "
         f"noise at the rotation frequency {math.sqrt(fit.noise_factor):.2f}x white (chi-square {fit.chi2:.0f} for {fit.dof})",
         "g-sensitivity (deg/s/g) fitted: " + ", ".join(f"{n} {v:+.3g}" for n, v in zip(("xx", "xy", "yx", "yy"), fit.theta[2:])),
-    ) + ((g_sensitivity_note,) if g_sensitivity_note else ()) + ((split[2],) if split[2] else ()) + tuple(
+    ) + ((g_sensitivity_note,) if g_sensitivity_note else ()) + ((split[2],) if split[2] else ()) + ((backlash.note,) if backlash.note else ()) + tuple(
         f"lap {d.lap} leg {d.position}: gyro {p} left out" for d in used_legs for p in d.carousel.chips_left_out)
     positions = tuple(PositionReport(d.lap, d.position, d.yaw_deg, float("nan") if reasons[(d.lap, d.position)] else float(d.summary.gyro_mean_dps[0]),
                                      reasons[(d.lap, d.position)]) for d in stats)
