@@ -26,7 +26,7 @@ from companion.northfinding.paper_bootstrap import (
 )
 from companion.domain.enums import Method
 from companion.domain.gyro_datasheets import g_sensitivity_from_sensors
-from companion.northfinding.carousel import chunk_observations, fit_chunks, white_variances
+from companion.northfinding.carousel import chunk_observations, estimate_backlash, fit_chunks, white_variances
 from companion.northfinding.circular import wrap_180
 from companion.northfinding.methods import check_paper, estimate_heading
 from companion.northfinding.paper_method import estimate_paper, position_matrix
@@ -161,7 +161,8 @@ def analyze_carousel(rec: RecordingSummary, accel_model: AccelTemperatureModel, 
     if truth is not None:
         g, _ = g_sensitivity_from_sensors(meta.sensors)
         used = {(p.lap, p.position) for p in result.positions if not p.missing_reason}
-        obs = [o for d in legs if d.carousel is not None and (d.lap, d.position) in used for o in chunk_observations(d.carousel, meta.latitude_deg)]
+        offset = estimate_backlash([d.carousel for d in legs if d.carousel is not None and not d.health.problems()]).negative_offset_deg
+        obs = [o for d in legs if d.carousel is not None and (d.lap, d.position) in used for o in chunk_observations(d.carousel, meta.latitude_deg, offset)]
         laps = sorted({o.lap for o in obs})
         wv = white_variances(obs)
         curve: dict[str, list] = {"laps": [], "elapsed_s": [], "runs": [], "rms_deg": [], "beyond_4_sigma": []}

@@ -112,12 +112,16 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
     innovations = _lap_consistency(fit, lap_fits)
     split = _direction_split(obs, g_sensitivity_dps_per_g, wv)
     used_legs = [d for d in legs if reasons.get((d.lap, d.position)) == ""]
+    dt = _sample_period_s(used_legs)
     notes = (
         f"carousel: {len(obs) // 2} chunks of {sum(d.carousel.turns for d in used_legs):.1f} turns in {len(used_legs)} legs; "
         f"white noise measured gx {math.sqrt(wv[(0, 0)]):.3g}, gy {math.sqrt(wv[(0, 1)]):.3g} deg/s per sample"
+        f" (density {math.sqrt(wv[(0, 0)] * dt):.3g}, {math.sqrt(wv[(0, 1)] * dt):.3g} deg/s/sqrt(Hz) at {1.0 / dt:.4g} Hz, ARW convention;"
+        f" it holds the table's steps through the cross-axis coupling and the stage's vibration, mostly far from the rotation frequency)"
         + (f" (chip 0 of {n_chips} fused; their residuals correlate {rho:+.2f}, sigma x {math.sqrt(shared):.2f} for what they share)"
            if n_chips > 1 else "") + "; "
-        f"noise at the rotation frequency {math.sqrt(fit.noise_factor):.2f}x white (chi-square {fit.chi2:.0f} for {fit.dof})",
+        f"noise at the rotation frequency {math.sqrt(fit.noise_factor):.2f}x white (chi-square {fit.chi2:.0f} for {fit.dof};"
+        f" density there {math.sqrt(fit.noise_factor * wv[(0, 0)] * dt):.3g} deg/s/sqrt(Hz): white, flicker and vibration at the rotation frequency, what the heading's sigma is made of)",
         "g-sensitivity (deg/s/g) fitted: " + ", ".join(f"{n} {v:+.3g}" for n, v in zip(("xx", "xy", "yx", "yy"), fit.theta[2:])),
     ) + ((g_sensitivity_note,) if g_sensitivity_note else ()) + ((split[2],) if split[2] else ()) + ((backlash.note,) if backlash.note else ()) + tuple(
         f"lap {d.lap} leg {d.position}: gyro {p} left out" for d in used_legs for p in d.carousel.chips_left_out)
@@ -177,6 +181,12 @@ def _direction_split(obs, g_sd: float, wv) -> tuple[float, str, str]:
     widened = math.hypot(joint.sigma_deg, 0.5 * split_deg)
     return widened / joint.sigma_deg, (f"the clockwise and counter-clockwise legs disagree ({note}): sigma widened by half the split "
                                        f"({widened / joint.sigma_deg:.2f}x)"), ""
+
+
+def _sample_period_s(legs) -> float:
+    """The recording's sample period (s) from its chunks' spans and sample counts (median over chunks)."""
+    periods = [(c.t_last_s - c.t_first_s) / (c.n_samples - 1) for d in legs for c in d.carousel.chunks if c.n_samples > 1 and c.t_last_s > c.t_first_s]
+    return float(np.median(periods)) if periods else float("nan")
 
 
 def _yaw_cover_deg(legs) -> list[float]:
