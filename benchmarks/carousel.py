@@ -3,7 +3,7 @@ schedule), per gyro profile and latitude, on the same seeds, beside the white-no
 it, measured by switching one error term off in the simulator at a time.
 
     PYTHONPATH=. nice python3 benchmarks/carousel.py [--seeds 8] [--cap-hours 1.5] [--profiles icm42688p ...]
-        [--latitudes 35 60] [--schedules carousel-10 carousel-5 ordered] [--limits] [--out FILE]
+        [--latitudes 35 60] [--schedules carousel-10 carousel-5 ordered static4] [--limits] [--out FILE]
 
 A profile name `part-xN` is an array of N chips of the part (simulation.gyro_count; its bound is the
 part's over N: independent chips, an upper bound since co-mounted chips share temperature and the table).
@@ -74,9 +74,14 @@ def schedule_for(name: str, profile):
     if name == "ordered":
         g = profile.gyro
         return ordered_schedule(float(np.mean(g.white_noise_dps_rthz[:2])), float(np.mean(g.bias_instability_dps[:2])))
+    if name == "static4":
+        # 4-position static laps (0/180/90/270) with the ordered dwell and tilt cycle: the case whose drift the
+        # static method cannot tell from the heading (docs/estimator.md "the static method's sigma with 4 positions").
+        o = schedule_for("ordered", profile)
+        return replace(o, yaw_deg=(0.0, 180.0, 90.0, 270.0), name="static4")
     if name.startswith("carousel-"):
         return carousel_schedule(rate_rpm=float(name.split("-", 1)[1]))
-    raise SystemExit(f"unknown schedule {name!r}: ordered or carousel-<rpm>")
+    raise SystemExit(f"unknown schedule {name!r}: ordered, static4 or carousel-<rpm>")
 
 
 def part_and_count(name: str) -> tuple[str, int]:
