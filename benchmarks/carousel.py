@@ -25,6 +25,7 @@ instability and rate random walk); no temperature coefficient; no g-sensitivity;
 """
 
 import argparse
+import math
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -36,6 +37,8 @@ from companion.northfinding.dwell_stats import summarise_dwells
 from companion.northfinding.methods import estimate_heading
 from companion.procedure.carousel import carousel_schedule
 from companion.procedure.schedule import ordered_schedule
+from companion.northfinding.earth_rate import horizontal_earth_rate_dps
+from sim.bias_instability import flat_floor_sum
 from sim.monte_carlo import simulate_dwells
 from sim.noise_profile import load_noise_profile
 from sim.stage_vibration import StageVibration
@@ -68,6 +71,27 @@ def apply_changes(gyro, changes: dict):
     elif sv == "tones only":
         changes["stage_vibration"] = StageVibration(gyro.stage_vibration.electrical_harmonics_dps, 0.0)
     return replace(gyro, **changes)
+
+
+def rotation_bound_hours(profile_label: str, latitude: float, sigma_deg: float, rate_rpm: float) -> float:
+    """The bound at the rotation frequency (hours of turning data): (N_f / (A sigma))^2 with N_f^2 the
+    two-sided density there of what no estimator can tell from the signal, a chip's white N^2 plus its
+    simulated flicker (the Gauss-Markov sum, 2 s^2 tau / (1 + (2 pi f tau)^2) each) and random walk
+    (K^2 / (2 pi f)^2), over the chip count, plus the stage's broadband vibration (common to the chips).
+    The white-noise bound leaves the flicker out; at 10 rpm on the ICM-42688-P it is as large as the white."""
+    name, chips = part_and_count(profile_label)
+    g = load_noise_profile(name).gyro
+    if profile_label.endswith("+white05"):
+        g = apply_changes(g, WHITE05)
+    f = rate_rpm / 60.0
+    n2 = float(np.mean(g.white_noise_dps_rthz[:2])) ** 2
+    spec = flat_floor_sum(float(np.mean(g.bias_instability_dps[:2])), float(np.mean(g.rate_random_walk_dps_rts[:2])))
+    tau, sig = np.asarray(spec.tau_c_s, dtype=float), np.asarray(spec.sigma, dtype=float)
+    flicker = float(np.sum(2.0 * sig**2 * tau / (1.0 + (2.0 * np.pi * f * tau) ** 2)))
+    rw = float(np.mean(g.rate_random_walk_dps_rts[:2])) ** 2 / (2.0 * np.pi * f) ** 2
+    shared = g.stage_vibration.broadband_dps_rthz ** 2 + g.vibration_noise_dps ** 2 * 0.01  # legacy term per sample at 100 Hz
+    nf = math.sqrt((n2 + flicker + rw) / chips + shared)
+    return (nf / (horizontal_earth_rate_dps(latitude) * math.radians(sigma_deg))) ** 2 / 3600.0
 
 
 def schedule_for(name: str, profile):
@@ -172,7 +196,17 @@ def main() -> None:
     ap.add_argument("--schedules", nargs="+", default=["carousel-10"])
     ap.add_argument("--limits", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--bounds", action="store_true", help="print the bound at the rotation frequency (1 and 2 deg, hours of data) per row and stop")
     args = ap.parse_args()
+    if args.bounds:
+        for lat in args.latitudes:
+            for profile in args.profiles:
+                for schedule in args.schedules:
+                    if schedule.startswith("carousel-"):
+                        rpm = float(schedule.split("-", 1)[1])
+                        print(f"{profile} {lat:g} {schedule}: bound at the rotation frequency 2 deg {rotation_bound_hours(profile, lat, 2.0, rpm):.2f} h, "
+                              f"1 deg {rotation_bound_hours(profile, lat, 1.0, rpm):.2f} h")
+        return
     cpu0, wall0 = time.process_time(), time.perf_counter()
     lines = list(HEADER)
     seeds_lines: list[str] = []
