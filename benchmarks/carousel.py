@@ -3,10 +3,13 @@ schedule), per gyro profile and latitude, on the same seeds, beside the white-no
 it, measured by switching one error term off in the simulator at a time.
 
     PYTHONPATH=. nice python3 benchmarks/carousel.py [--seeds 8] [--cap-hours 1.5] [--profiles icm42688p ...]
-        [--latitudes 35 60] [--schedules carousel-10 carousel-5 ordered] [--limits] [--out FILE]
+        [--latitudes 35 60] [--schedules carousel-10 carousel-5 ordered static4] [--limits] [--out FILE]
 
 A profile name `part-xN` is an array of N chips of the part (simulation.gyro_count; its bound is the
 part's over N: independent chips, an upper bound since co-mounted chips share temperature and the table).
+A suffix `+white05` (e.g. `icm42688p+white05`) runs the part under the old vibration assumption: no stage
+vibration model (sim/stage_vibration.py), the legacy white 0.05 deg/s per sample whenever a coil is
+energised, so a reader sees what a row rests on.
 
 Each run: a fresh simulated rig (seed 9000 + i: unit constants, noise, temperature), leveled, then laps of
 the schedule through the real procedure in virtual time (sim/monte_carlo.simulate_dwells; the carousel's
@@ -22,6 +25,7 @@ instability and rate random walk); no temperature coefficient; no g-sensitivity;
 """
 
 import argparse
+import math
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -29,11 +33,15 @@ from pathlib import Path
 import numpy as np
 
 from companion.northfinding.circular import wrap_180
+from companion.northfinding.dwell_stats import summarise_dwells
 from companion.northfinding.methods import estimate_heading
 from companion.procedure.carousel import carousel_schedule
 from companion.procedure.schedule import ordered_schedule
+from companion.northfinding.earth_rate import horizontal_earth_rate_dps
+from sim.bias_instability import flat_floor_sum
 from sim.monte_carlo import simulate_dwells
 from sim.noise_profile import load_noise_profile
+from sim.stage_vibration import StageVibration
 
 from sensors import HEADING, bound_hours, fmt, median_interval, rms_time, scenario  # noqa: E402  (benchmarks/ is the script's directory)
 
@@ -45,21 +53,64 @@ LIMITS = {
     "no flicker": {"bias_instability_dps": (0.0,) * 3, "rate_random_walk_dps_rts": (0.0,) * 3},
     "no temperature coefficient": {"temp_coefficient_dps_per_c": (0.0,) * 3},
     "no g-sensitivity": {"g_sensitivity_max_dps_per_g": 0.0},
-    "no coil vibration": {"vibration_noise_dps": 0.0},
+    "no coil vibration": {"vibration_noise_dps": 0.0, "stage_vibration": StageVibration()},
+    "no stage tones (broadband only)": {"stage_vibration": "broadband only"},
+    "no stage broadband (tones only)": {"stage_vibration": "tones only"},
 }
+WHITE05 = {"vibration_noise_dps": 0.05, "stage_vibration": StageVibration(), "signal_chain": None}
+"""The old assumption: white 0.05 deg/s per sample whenever a coil is energised, no stage model."""
+
+
+def apply_changes(gyro, changes: dict):
+    """The profile's gyro with `changes` (GyroNoise fields; stage_vibration 'broadband only' / 'tones only'
+    keeps one part of the profile's own stage model)."""
+    changes = dict(changes)
+    sv = changes.get("stage_vibration")
+    if sv == "broadband only":
+        changes["stage_vibration"] = StageVibration((), gyro.stage_vibration.broadband_dps_rthz)
+    elif sv == "tones only":
+        changes["stage_vibration"] = StageVibration(gyro.stage_vibration.electrical_harmonics_dps, 0.0)
+    return replace(gyro, **changes)
+
+
+def rotation_bound_hours(profile_label: str, latitude: float, sigma_deg: float, rate_rpm: float) -> float:
+    """The bound at the rotation frequency (hours of turning data): (N_f / (A sigma))^2 with N_f^2 the
+    two-sided density there of what no estimator can tell from the signal, a chip's white N^2 plus its
+    simulated flicker (the Gauss-Markov sum, 2 s^2 tau / (1 + (2 pi f tau)^2) each) and random walk
+    (K^2 / (2 pi f)^2), over the chip count, plus the stage's broadband vibration (common to the chips).
+    The white-noise bound leaves the flicker out; at 10 rpm on the ICM-42688-P it is as large as the white."""
+    name, chips = part_and_count(profile_label)
+    g = load_noise_profile(name).gyro
+    if profile_label.endswith("+white05"):
+        g = apply_changes(g, WHITE05)
+    f = rate_rpm / 60.0
+    n2 = float(np.mean(g.white_noise_dps_rthz[:2])) ** 2
+    spec = flat_floor_sum(float(np.mean(g.bias_instability_dps[:2])), float(np.mean(g.rate_random_walk_dps_rts[:2])))
+    tau, sig = np.asarray(spec.tau_c_s, dtype=float), np.asarray(spec.sigma, dtype=float)
+    flicker = float(np.sum(2.0 * sig**2 * tau / (1.0 + (2.0 * np.pi * f * tau) ** 2)))
+    rw = float(np.mean(g.rate_random_walk_dps_rts[:2])) ** 2 / (2.0 * np.pi * f) ** 2
+    shared = g.stage_vibration.broadband_dps_rthz ** 2 + g.vibration_noise_dps ** 2 * 0.01  # legacy term per sample at 100 Hz
+    nf = math.sqrt((n2 + flicker + rw) / chips + shared)
+    return (nf / (horizontal_earth_rate_dps(latitude) * math.radians(sigma_deg))) ** 2 / 3600.0
 
 
 def schedule_for(name: str, profile):
     if name == "ordered":
         g = profile.gyro
         return ordered_schedule(float(np.mean(g.white_noise_dps_rthz[:2])), float(np.mean(g.bias_instability_dps[:2])))
+    if name == "static4":
+        # 4-position static laps (0/180/90/270) with the ordered dwell and tilt cycle: the case whose drift the
+        # static method cannot tell from the heading (docs/estimator.md "the static method's sigma with 4 positions").
+        o = schedule_for("ordered", profile)
+        return replace(o, yaw_deg=(0.0, 180.0, 90.0, 270.0), name="static4")
     if name.startswith("carousel-"):
         return carousel_schedule(rate_rpm=float(name.split("-", 1)[1]))
-    raise SystemExit(f"unknown schedule {name!r}: ordered or carousel-<rpm>")
+    raise SystemExit(f"unknown schedule {name!r}: ordered, static4 or carousel-<rpm>")
 
 
 def part_and_count(name: str) -> tuple[str, int]:
     """'icm42688p-x4' -> ('icm42688p', 4): an array of that many chips of the part (simulation.gyro_count)."""
+    name = name.split("+", 1)[0]
     if "-x" in name:
         part, count = name.rsplit("-x", 1)
         return part, int(count)
@@ -69,7 +120,9 @@ def part_and_count(name: str) -> tuple[str, int]:
 def one_run(profile_label: str, latitude: float, seed: int, schedule_name: str, cap_h: float, changes: dict):
     profile_name, chips = part_and_count(profile_label)
     profile = load_noise_profile(profile_name)
-    profile = replace(profile, gyro=replace(profile.gyro, **changes))
+    if profile_label.endswith("+white05"):
+        changes = {**WHITE05, **changes}
+    profile = replace(profile, gyro=apply_changes(profile.gyro, changes))
     sched = schedule_for(schedule_name, profile)
     sc = replace(scenario(profile_name, latitude, seed), gyro_count=chips)
     lap_s = simulate_dwells(sc, 1, sched, profile=profile).lap_s
@@ -79,7 +132,7 @@ def one_run(profile_label: str, latitude: float, seed: int, schedule_name: str, 
     err, sig = np.full(laps, np.nan), np.full(laps, np.nan)
     quality, final = "error", (np.nan, np.nan)
     try:
-        r = estimate_heading("kalman", run.dwells, latitude, run.accel_model, sensors=sensors)
+        r = estimate_heading("kalman", summarise_dwells(run.dwells, run.accel_model), latitude, run.accel_model, sensors=sensors)
         f = r.check.sigma_factor if r.quality == "degraded" else 1.0
         n = min(laps, len(r.heading_after_lap_deg))
         err[:n] = wrap_180(np.asarray(r.heading_after_lap_deg[:n]) - run.truth_deg)
@@ -143,7 +196,17 @@ def main() -> None:
     ap.add_argument("--schedules", nargs="+", default=["carousel-10"])
     ap.add_argument("--limits", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--bounds", action="store_true", help="print the bound at the rotation frequency (1 and 2 deg, hours of data) per row and stop")
     args = ap.parse_args()
+    if args.bounds:
+        for lat in args.latitudes:
+            for profile in args.profiles:
+                for schedule in args.schedules:
+                    if schedule.startswith("carousel-"):
+                        rpm = float(schedule.split("-", 1)[1])
+                        print(f"{profile} {lat:g} {schedule}: bound at the rotation frequency 2 deg {rotation_bound_hours(profile, lat, 2.0, rpm):.2f} h, "
+                              f"1 deg {rotation_bound_hours(profile, lat, 1.0, rpm):.2f} h")
+        return
     cpu0, wall0 = time.process_time(), time.perf_counter()
     lines = list(HEADER)
     seeds_lines: list[str] = []
