@@ -84,8 +84,11 @@ class ChipModel:
         truth = self.world.temperature.temp_c(t)
         return truth + self.errors.rng.standard_normal(t.shape[0]) * self.world.profile.temperature_sensor_noise_c
 
-    def gyro_dps(self, t: np.ndarray, dt: float, yaw_deg: np.ndarray | None = None, table_rate_dps: np.ndarray | None = None) -> np.ndarray:
-        """yaw_deg, table_rate_dps: the turning stage's motion at each sample (true_rates), None when still."""
+    def gyro_dps(self, t: np.ndarray, dt: float, yaw_deg: np.ndarray | None = None, table_rate_dps: np.ndarray | None = None,
+                 stage_shake_dps: np.ndarray | None = None) -> np.ndarray:
+        """yaw_deg, table_rate_dps: the turning stage's motion at each sample (true_rates), None when still;
+        stage_shake_dps (n, 3): the stage's vibration while it turns (SimWorld.last_stage_shake_dps), common to
+        every chip of the array (one stage shakes them all)."""
         w_s, g_s, temp = true_rates(self.world, t, yaw_deg, table_rate_dps)
         e = self.errors
         g = self.world.profile.gyro
@@ -93,6 +96,8 @@ class ChipModel:
         out = out + g_s @ e.g_sensitivity_dps_per_g.T + e.noise.sample(float(t[0]), t.shape[0], dt)
         if self.world.coils_energised and g.vibration_noise_dps > 0:
             out = out + e.rng.standard_normal((t.shape[0], 3)) * g.vibration_noise_dps
+        if stage_shake_dps is not None:
+            out = out + stage_shake_dps
         if g.lsb_per_dps is not None:
             out = np.round(out * g.lsb_per_dps) / g.lsb_per_dps
         return np.clip(out, -g.range_dps, g.range_dps)
@@ -163,14 +168,15 @@ class SimArrayImu:
         block, issued = w.acquire_turning(n, self.sample_rate_hz, total, period, first_step_at_s)
         assert w.last_turning_motion is not None
         yaw_deg, rate_dps = w.last_turning_motion
-        return self._with_chips(block, dt, yaw_deg, rate_dps), issued
+        return self._with_chips(block, dt, yaw_deg, rate_dps, w.last_stage_shake_dps), issued
 
-    def _with_chips(self, block: ImuBlock, dt: float, yaw_deg: np.ndarray | None = None, rate_dps: np.ndarray | None = None) -> ImuBlock:
+    def _with_chips(self, block: ImuBlock, dt: float, yaw_deg: np.ndarray | None = None, rate_dps: np.ndarray | None = None,
+                    stage_shake_dps: np.ndarray | None = None) -> ImuBlock:
         """Chip 0's block with the further chips read at its times (the stage's motion when it turned)."""
         if not self.chips:
             return block
         t = block.t_s
-        gyros = [block.gyro_dps] + [c.gyro_dps(t, dt, yaw_deg, rate_dps) for c in self.chips]
+        gyros = [block.gyro_dps] + [c.gyro_dps(t, dt, yaw_deg, rate_dps, stage_shake_dps) for c in self.chips]
         temps = [block.temp_c] + [c.temperature_c(t) for c in self.chips]
         return ImuBlock(t_s=t, gyro_dps=block.gyro_dps, accel_mps2=block.accel_mps2, temp_c=block.temp_c,
                         array_gyro_dps=np.stack(gyros, axis=1), array_temp_c=np.stack(temps, axis=1))

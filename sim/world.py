@@ -96,6 +96,8 @@ class SimWorld:
         self._train: TurningLeg | None = None
         """The step train that a chunked leg's calls continue (acquire_turning first_step_at_s)."""
         self.last_turning_motion: tuple[np.ndarray, np.ndarray] | None = None
+        self.last_stage_shake_dps: np.ndarray | None = None
+        """(n, 3) the stage's vibration (tones and broadband) of the last turning reading, None when none."""
         """The last acquire_turning's (true angle at each sample interval's middle (deg), mean rate (deg/s)):
         what every further chip of an array sees (sim/emulated_gyro_array.py)."""
 
@@ -282,8 +284,10 @@ class SimWorld:
         vibration = None
         if self.coils_energised and g.vibration_noise_dps > 0:
             vibration = self._event_rng.standard_normal((n, 3)) * g.vibration_noise_dps
+        self.last_stage_shake_dps = None
         if stepping is not None and g.stage_vibration.active:
             shake = self.stage_vibration_dps(t, dt, stepping)
+            self.last_stage_shake_dps = shake  # the further chips of a SimArrayImu shake with the same stage
             vibration = shake if vibration is None else vibration + shake
         ref = self.scenario.gyro_reference_temp_c
         out = [chip_reading(g, chip, t, dt, w_s, g_s, temp, ref, vibration) for chip in self.chips]

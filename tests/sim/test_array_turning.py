@@ -59,3 +59,27 @@ def test_the_emulated_arrays_further_chips_see_the_turn_that_chip_0_sees():
     z = block.array_gyro_dps[moving, :, 2].mean(axis=0)
     assert np.all(np.abs(z - RATE_DPS) < 0.005 * RATE_DPS + 0.6), z
     assert np.ptp(z) < 1.5  # one shared motion: the chips differ by their own constants only
+
+
+def test_the_further_chips_of_the_simulated_array_shake_with_the_stage():
+    """The stage's vibration (sim/stage_vibration.py) is one stage's: chip 0 and every further chip carry the
+    same shake while it turns. Measured as the difference of two runs of one seed with and without it (no
+    quantisation, so the difference is the shake alone)."""
+    from dataclasses import replace
+
+    from sim.noise_profile import load_noise_profile
+
+    base = load_noise_profile("icm42688p")
+    g = replace(base.gyro, lsb_per_dps=None)
+    still_stage = replace(g.stage_vibration, broadband_dps_rthz=0.0,
+                          electrical_harmonics_dps=tuple((0.0, 0.0, 0.0) for _ in g.stage_vibration.electrical_harmonics_dps))
+
+    def turning(gyro):
+        imu = SimArrayImu(SimWorld(scenario(), profile=replace(base, gyro=gyro)), 3)
+        block, _ = imu.acquire_turning(N, None, 512, PERIOD_S)
+        return block.array_gyro_dps
+
+    shake = turning(g) - turning(replace(g, stage_vibration=still_stage))
+    assert np.abs(shake[:, 0, :]).max() > 1e-3  # the profile shakes the stage
+    np.testing.assert_allclose(shake[:, 1, :], shake[:, 0, :], atol=1e-9)
+    np.testing.assert_allclose(shake[:, 2, :], shake[:, 0, :], atol=1e-9)
