@@ -62,6 +62,6 @@ service:
     control_token: null        # >= 16 characters, or env:NAME; null: read-only
   # nmea:                      # NMEA 0183 heading out for a sonar or survey PC (docs/service.md "NMEA 0183 heading out")
   #   talker: HE
-  #   rate_hz: 1
+  #   rate_hz: 5               # ArduPilot drops an NMEA yaw 0.3 s after the last sentence
   #   serial: {port: /dev/ttyUSB0, baud: 4800}
   #   udp: 192.168.2.255:10110

@@ -57,8 +57,9 @@ service:                       # the companion service (docs/service.md)
   params_file: null            # where PARAM_SET values persist (null: not persisted)
   # nmea:                      # NMEA 0183 heading out, $--HDT and $--THS (docs/service.md); left out: off
   #   talker: HE               # two capital letters; HE: heading, north-seeking gyro
-  #   rate_hz: 1               # 1..10, of the service's clock
-  #   sentences: [HDT, THS]    # HDT only while a heading is held; THS always (mode A, E or V)
+  #   rate_hz: 5               # 1..10, of the service's clock (ArduPilot drops an NMEA yaw 0.3 s after the last one)
+  #   sentences: [HDT, THS]    # a heading only in mode A: HDT then only; THS always, empty heading in mode E and V
+  #   send_estimated: false    # true: THS with mode E carries the heading (only for consumers that read the mode)
   #   serial: {port: /dev/ttyUSB0, baud: 4800}   # a device or a pyserial URL; or leave serial out
   #   udp: 192.168.2.255:10110 # HOST:PORT, one sentence per datagram (a broadcast address works); or leave udp out
   #   autonomous_sigma_deg: null   # THS says A while the sigma is within this (null: the target sigma, NF_TARGET_SD)

@@ -1,5 +1,5 @@
 """NMEA 0183 heading out: `$--HDT` and `$--THS` for sonars, plotters and survey software, to a serial port
-and/or a UDP address, at 1-10 Hz of the service's clock (virtual time in the simulator).
+and/or a UDP address, at 1-10 Hz (default 5) of the service's clock (virtual time in the simulator).
 
 THS's mode indicator says what the heading is (IEC 61162-1: A autonomous, E estimated / dead reckoning,
 V not valid):
@@ -9,9 +9,15 @@ V not valid):
   sigma the alignment ended with);
 - E: a heading we still hold but only estimate: carried forward on the turntable's gyro past that sigma,
   held while a new alignment turns the turntable, or from a `degraded` verdict that was injected;
-- V: no heading (none yet, dropped, yaw stage unknown): THS carries an empty heading field, and HDT,
-  which has no validity field, is not sent at all (ArduPilot's NMEA reader takes an HDT without a heading
-  as a heading, AP_GPS_NMEA.cpp).
+- V: no heading (none yet, dropped, yaw stage unknown).
+
+A heading goes out only where a consumer that ignores the mode may use it. ArduPilot's NMEA reader
+(AP_GPS_NMEA.cpp) never reads THS's mode field and takes any THS or HDT with a heading as valid yaw, and
+HDT has no status field at all; so HDT is sent only in mode A, and THS with mode E or V carries an empty
+heading field (ArduPilot skips an empty field and keeps no yaw from it; the mode still tells a reader that
+honours it why). `send_estimated: true` puts the heading into THS with mode E, for consumers known to
+honour the mode (never into HDT). An empty field is sent rather than nothing so that a THS consumer sees
+the source alive and its status, as a gyro compass does while it settles.
 
 A write that fails (a USB adapter unplugged, a network down) is reported once in the log and as a
 STATUSTEXT, the sentence is dropped, and the port is reopened every REOPEN_S of service time; the service
@@ -33,6 +39,10 @@ MAX_SENTENCE_CHARS = 82
 """NMEA 0183's limit, from `$` to the `<CR><LF>` inclusive."""
 MODE_AUTONOMOUS, MODE_ESTIMATED, MODE_NOT_VALID = "A", "E", "V"
 RATE_RANGE_HZ = (1.0, 10.0)
+DEFAULT_RATE_HZ = 5.0
+"""ArduPilot drops an NMEA yaw 300 ms after the last HDT/THS (AP_GPS_NMEA.cpp): 5 Hz (200 ms) holds it with
+100 ms of margin for a late sentence; 1 Hz would hold it 30 % of the time."""
+ARDUPILOT_YAW_TIMEOUT_S = 0.3
 REOPEN_S = 5.0
 SERIAL_WRITE_TIMEOUT_S = 0.1
 """Wall time a serial write may take before it counts as failed (a port that stopped draining)."""
@@ -51,6 +61,8 @@ class NmeaSettings:
     serial_baud: int
     udp: tuple[str, int] | None
     autonomous_sigma_deg: float | None
+    send_estimated: bool = False
+    """THS with mode E carries the heading (for consumers that honour the mode); False: an empty field."""
 
 
 def checksum(body: str) -> str:
@@ -113,11 +125,14 @@ def mode_indicator(h: HeadingState, autonomous_sigma_deg: float | None) -> str:
 
 
 def sentences_for(settings: NmeaSettings, heading_deg: float | None, mode: str) -> list[str]:
+    """The sentences for one instant: a heading only in mode A (HDT, THS), or in THS with mode E when
+    send_estimated is on; THS otherwise with an empty heading field, HDT otherwise not at all."""
+    in_ths = heading_deg is not None and (mode == MODE_AUTONOMOUS or (mode == MODE_ESTIMATED and settings.send_estimated))
     out = []
     for kind in settings.sentences:
         if kind == "THS":
-            out.append(ths(settings.talker, heading_deg if mode != MODE_NOT_VALID else None, mode))
-        elif mode != MODE_NOT_VALID and heading_deg is not None:
+            out.append(ths(settings.talker, heading_deg if in_ths else None, mode))
+        elif mode == MODE_AUTONOMOUS and heading_deg is not None:
             out.append(hdt(settings.talker, heading_deg))
     return out
 
@@ -137,7 +152,7 @@ def nmea_settings_from_fields(f: Fields) -> NmeaSettings:
     talker = f.text("talker", "HE")
     if len(talker) != 2 or not talker.isascii() or not talker.isalpha() or not talker.isupper():
         raise f.error("talker", f"must be two capital letters (HE: heading, north-seeking gyro), got {talker!r}")
-    rate_hz = f.number("rate_hz", 1.0, min_value=RATE_RANGE_HZ[0], max_value=RATE_RANGE_HZ[1])
+    rate_hz = f.number("rate_hz", DEFAULT_RATE_HZ, min_value=RATE_RANGE_HZ[0], max_value=RATE_RANGE_HZ[1])
     kinds = f.raw("sentences", list(SENTENCES))
     if not isinstance(kinds, list) or not kinds or len(set(kinds)) != len(kinds) or not all(k in SENTENCES for k in kinds):
         raise f.error("sentences", f"must be a non-empty list of distinct {', '.join(SENTENCES)}, got {kinds!r}")
@@ -151,9 +166,10 @@ def nmea_settings_from_fields(f: Fields) -> NmeaSettings:
         raise f.error("serial", "service.nmea needs serial and/or udp (or leave service.nmea out)")
     sigma = f.raw("autonomous_sigma_deg", None)
     autonomous = None if sigma is None else f.number("autonomous_sigma_deg", positive=True)
-    settings = NmeaSettings(talker, rate_hz, tuple(kinds), port, baud, udp, autonomous)
+    send_estimated = f.boolean("send_estimated", False)
+    settings = NmeaSettings(talker, rate_hz, tuple(kinds), port, baud, udp, autonomous, send_estimated)
     if port is not None:
-        worst = sum(len(s) for s in sentences_for(settings, 359.99, MODE_ESTIMATED))
+        worst = sum(len(s) for s in sentences_for(settings, 359.99, MODE_AUTONOMOUS))
         need, have = worst * BITS_PER_CHAR * rate_hz, baud
         if need > have:
             raise f.error("rate_hz", f"{rate_hz:g} Hz of {'+'.join(kinds)} ({worst} characters) needs {need:.0f} bit/s, "

@@ -68,6 +68,7 @@ def settings(**kw) -> NmeaSettings:
     ({"serial": {"port": "/dev/ttyUSB0", "speed": 4800}}, "service.nmea.serial.speed"),
     ({"udp": "127.0.0.1:10110", "autonomous_sigma_deg": -1}, "service.nmea.autonomous_sigma_deg"),
     ({"udp": "127.0.0.1:10110", "rate": 2}, "service.nmea.rate"),
+    ({"udp": "127.0.0.1:10110", "send_estimated": "yes"}, "service.nmea.send_estimated"),
 ])
 def test_bad_settings_name_their_key(section, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
@@ -93,6 +94,46 @@ def test_the_mode_indicator_rules():
     assert mode_indicator(state(target=None, sigma=0.4), None) == "A"    # no target: the aligned sigma
     assert mode_indicator(state(target=None, sigma=0.41), None) == "E"
     assert mode_indicator(state(heading=None, sigma=None), None) == "V"
+
+
+def ardupilot_yaw(line: str) -> float | None:
+    """What ArduPilot's NMEA reader takes from one sentence (AP_GPS_NMEA.cpp, master of 2026-03-21): HDT's
+    or THS's first field as yaw unless it is empty; THS's mode field is never read."""
+    body = line.strip()[1:].split("*")[0].split(",")
+    if body[0][2:] in ("HDT", "THS") and body[1]:
+        return float(body[1])
+    return None
+
+
+@pytest.mark.parametrize("send_estimated", [False, True])
+def test_a_heading_goes_out_only_where_a_consumer_ignoring_the_mode_may_use_it(send_estimated):
+    s = settings(udp="127.0.0.1:9", send_estimated=send_estimated)
+    assert nmea_out.sentences_for(s, 101.25, "A") == [hdt("HE", 101.25), ths("HE", 101.25, "A")]
+    assert nmea_out.sentences_for(s, None, "V") == [ths("HE", None, "V")]
+    estimated = nmea_out.sentences_for(s, 101.25, "E")
+    assert estimated == [ths("HE", 101.25 if send_estimated else None, "E")]      # never an HDT without A
+    for h in (state(), state(sigma=1.2), state(held=True), state(quality="degraded"), state(heading=None, sigma=None)):
+        mode = mode_indicator(h, None)
+        yaws = [ardupilot_yaw(x) for x in nmea_out.sentences_for(settings(udp="127.0.0.1:9"), h.heading_deg, mode)]
+        assert (yaws == [101.0, 101.0]) if mode == "A" else (yaws == [None]), (h, mode, yaws)
+
+
+def test_the_default_rate_holds_ardupilots_yaw():
+    """ArduPilot drops the NMEA yaw 300 ms after the last yaw sentence: by default (5 Hz) every gap between
+    two headings on the service clock is the 0.2 s period, or one 50 ms poll more (a send lands on the next
+    poll), never the 0.3 s."""
+    s = settings(udp="127.0.0.1:9")
+    assert s.rate_hz == nmea_out.DEFAULT_RATE_HZ == 5.0 and not s.send_estimated
+    sink = Recorder()
+    out = NmeaHeadingOutput(s, lambda now: state(), lambda text: None, sinks=[sink])
+    times = []
+    for i in range(200):
+        n = len(sink.lines)
+        out.periodic(i * 0.05)
+        if len(sink.lines) > n:
+            times.append(i * 0.05)
+    gaps = [b - a for a, b in zip(times, times[1:])]
+    assert len(times) == 50 and min(gaps) > 0.2 - 0.05 - 1e-9 and max(gaps) < 0.2 + 0.05 + 1e-9 < nmea_out.ARDUPILOT_YAW_TIMEOUT_S
 
 
 class Recorder:
@@ -206,7 +247,8 @@ def test_loop_url():
 def test_the_service_sends_v_then_a_then_e_over_udp_in_virtual_time(tmp_path):
     """The simulated service with a 30 deg target (one lap suffices) and a gyro whose bias instability makes
     the carried sigma pass the target in minutes: THS says V before the heading, A after the ok verdict, E
-    once the carry has grown the sigma past the target; HDT comes only with a heading, both at 2 Hz."""
+    once the carry has grown the sigma past the target; a heading only with A (HDT and THS), THS with an
+    empty heading field otherwise, both at 2 Hz."""
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.bind(("127.0.0.1", 0))
     rx.setblocking(False)
@@ -235,10 +277,14 @@ def test_the_service_sends_v_then_a_then_e_over_udp_in_virtual_time(tmp_path):
         modes = [(t, m.mode) for t, m in got if isinstance(m, THS)]
         firsts = [modes[0][1]] + [m for (_, p), (_, m) in zip(modes, modes[1:]) if m != p]
         assert firsts == ["V", "A", "E"], firsts
+        assert all((m.heading is not None) == (m.mode == "A") for _, m in got if isinstance(m, THS))
         assert all(t < t_end + 1.0 for t, m in modes if m == "V")
         assert not any(isinstance(m, pynmea2.HDT) for t, m in got if t < modes[[x[1] for x in modes].index("A")][0] - 0.6)
         last_hdt = [m for _, m in got if isinstance(m, pynmea2.HDT)][-1]
-        assert abs(float(last_hdt.heading) - b.service.carried.heading_deg()) < 0.02
+        last_a = [m for _, m in got if isinstance(m, THS) and m.mode == "A"][-1]
+        assert abs(float(last_hdt.heading) - last_a.heading) < 1e-9      # HDT stops with the last A
+        last = [m for _, m in got if isinstance(m, THS)][-1]
+        assert last.mode == "E" and last.heading is None and b.service.carried.heading_deg() is not None
         t_e = next(t for t, m in modes if m == "E")
         sigma_at_e = b.service.injector.carried.sigma_deg(t_e, b.service.settings.carry)
         assert 30.0 <= sigma_at_e < 30.5                     # E from the first sentence past the target
