@@ -1,4 +1,4 @@
-"""`north-finder` command line: run, simulate, replay, analyze, allan, calibrate, hw-check.
+"""`north-finder` command line: run, simulate, replay, analyze, allan, calibrate, check-config, hw-check.
 
 Exit status: 0 success, 2 bad input, a failed procedure or a file that cannot be read or written (one
 line on stderr naming what and where), 3 hw-check found a part that failed, 1 for anything unexpected
@@ -194,6 +194,11 @@ def _parser() -> argparse.ArgumentParser:
     sa.add_argument("--timeout", type=number(positive=True, max_value=3600.0, unit="s"), default=10.0,
                     help="seconds to wait for the autopilot (default 10)")
     sa.set_defaults(func=_cmd_setup_autopilot)
+
+    cc = sub.add_parser("check-config", help="load and validate a config, report every problem naming its key; touches no hardware or link; exit 2 on any")
+    cc.add_argument("--config", help="service config YAML (default: the shipped config/sim.yaml)")
+    cc.add_argument("--json", action="store_true", help="print one JSON object")
+    cc.set_defaults(func=_cmd_check_config)
 
     hw = sub.add_parser("hw-check", help="probe the gyro, accelerometer and steppers; exit non-zero if any failed")
     hw.add_argument("--config", help="service config YAML with hardware: pi (or emulated)")
@@ -398,6 +403,18 @@ def _cmd_setup_autopilot(args) -> int:
     if bad and not args.apply:
         print("run again with --apply to set them")
     return 0 if not bad else 3
+
+
+def _cmd_check_config(args) -> int:
+    from companion.app.check_config import check_config, format_check
+    from companion.app.config import default_config_path
+
+    report = check_config(args.config if args.config else default_config_path())
+    if args.json:
+        print(json_text({**report.to_dict(), "north_finder_version": package_version()}))
+    else:
+        print(format_check(report), file=sys.stdout if report.ok else sys.stderr)
+    return 0 if report.ok else 2
 
 
 def _cmd_hw_check(args) -> int:

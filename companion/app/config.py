@@ -81,7 +81,12 @@ def default_config_path() -> Path:
 
 def load_config(path: str | Path | None = None) -> ServiceConfig:
     path = Path(path) if path is not None else default_config_path()
-    root = Fields(load_yaml_mapping(path), str(path))
+    return config_from_mapping(load_yaml_mapping(path), path)
+
+
+def config_from_mapping(data: dict, path: Path) -> ServiceConfig:
+    """The config of the YAML mapping `data` read from `path` (errors name `path` and the key)."""
+    root = Fields(data, str(path))
     version = root.raw("version", CONFIG_VERSION)
     if type(version) is not int or version != CONFIG_VERSION:
         raise root.error("version", f"unknown config version {version!r}: this north-finder reads version {CONFIG_VERSION}")
