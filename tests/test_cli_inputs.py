@@ -79,7 +79,7 @@ def recording(tmp_path_factory):
     (["calibrate", "--samples", "0"], "argument --samples: must be a whole number in 1..10000, got '0' (see north-finder calibrate --help)"),
     (["calibrate", "--step", "-3"], "argument --step: must be a whole number in 1..1000000, got '-3' (see north-finder calibrate --help)"),
     (["bogus"], "argument command: invalid choice: 'bogus' (choose from 'run', 'simulate', 'replay', 'analyze', 'allan', 'calibrate', "
-                "'setup-autopilot', 'hw-check', 'bench', 'home') (see north-finder --help)"),
+                "'setup-autopilot', 'check-config', 'hw-check', 'bench', 'home') (see north-finder --help)"),
 ])
 def test_other_commands_refuse_each_bad_flag_in_one_line(recording, tmp_path, capsys, argv, line):
     before = sorted(p.name for p in recording.iterdir())

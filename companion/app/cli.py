@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from companion.domain.version import package_version
+from companion.domain.gyro_datasheets import PART_NAMES, figures_for, supplied_gyro
 from companion.app.allan_report import allan_report
 from companion.app.bench import format_table, run_bench
 from companion.app.cli_args import OneLineParser, heading_deg, latitude_deg, number, whole_number
@@ -65,6 +66,8 @@ MAX_ANALYZE_LAPS = 200
 MAX_CALIBRATION_SAMPLES = 10000
 MAX_BASE_TILT_DEG = 90.0
 MAX_INJECT_FOR_S = 30 * 86400.0
+MAX_G_SENSITIVITY_DPS_PER_G = 10.0
+"""--gyro-g-sensitivity's bound: 100 times the worst part we know (the MPU-9250's 0.1 deg/s/g)."""
 
 
 EXIT_REJECTED = 3
@@ -157,6 +160,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--method", default=Method.KALMAN, choices=METHOD_NAMES, help="kalman (ours, default) or paper")
     rep.add_argument("--accel-calibration", help="accelerometer calibration YAML (default: the shipped Table 1)")
     rep.add_argument("--json", action="store_true", help="print one JSON object")
+    _gyro_flags(rep)
     rep.set_defaults(func=_cmd_replay)
 
     an = sub.add_parser("analyze", help="the paper's bootstrap statistics and the honest distinct-lap evaluation of a recording")
@@ -170,6 +174,7 @@ def _parser() -> argparse.ArgumentParser:
     an.add_argument("--no-plots", action="store_true")
     an.add_argument("--accel-calibration", help="accelerometer calibration YAML (default: the shipped Table 1)")
     an.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    _gyro_flags(an)
     an.set_defaults(func=_cmd_analyze)
 
     al = sub.add_parser("allan", help="overlapping Allan deviation per axis and the noise figures read from it")
@@ -438,6 +443,33 @@ def _cmd_hw_check(args) -> int:
     return 0 if not failed else 3
 
 
+def _gyro_flags(p) -> None:
+    """--gyro-part / --gyro-g-sensitivity: the gyro of a recording whose `sensors` block names neither
+    (or a different one to try); gyro_datasheets.supplied_gyro."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--gyro-part", type=_gyro_part, metavar="NAME",
+                   help=f"the recording's gyro part, for its data-sheet g-sensitivity ({', '.join(PART_NAMES)}); replaces sensors.gyro")
+    g.add_argument("--gyro-g-sensitivity", type=number(min_value=0.0, max_value=MAX_G_SENSITIVITY_DPS_PER_G, unit="deg/s/g"), metavar="X",
+                   help="the gyro's g-sensitivity (deg/s/g, the kalman and carousel prior); replaces sensors.gyro_g_sensitivity_dps_per_g")
+
+
+def _gyro_part(text: str) -> str:
+    try:
+        return figures_for(text).part
+    except KeyError as exc:
+        raise argparse.ArgumentTypeError(exc.args[0]) from None
+
+
+def _with_gyro_flags(rec, args):
+    """The recording with the gyro the flags name (its note on stderr unless --json), and the note."""
+    sensors, note = supplied_gyro(rec.meta.sensors, args.gyro_part, args.gyro_g_sensitivity)
+    if not note:
+        return rec, ""
+    if not args.json:
+        print(f"north-finder: note: {note}", file=sys.stderr)
+    return replace(rec, meta=replace(rec.meta, sensors=sensors)), note
+
+
 def _cmd_replay(args) -> int:
     accel_model = load_accel_calibration(args.accel_calibration)
     pipeline = PaperPipelineParams()
@@ -445,9 +477,13 @@ def _cmd_replay(args) -> int:
                               _reading_progress("replay: reading", args.json))
     for w in rec.warnings:
         print(f"north-finder: warning: {w}", file=sys.stderr)
+    rec, gyro_note = _with_gyro_flags(rec, args)
     result = estimate_heading(args.method, rec.stats, rec.meta.latitude_deg, accel_model, pipeline,
                               sensors=rec.meta.sensors, bias_epochs_s=rec.restarts_after_s)
-    _print_result(result, rec.meta.truth_heading_deg, args.json, {"recording": str(rec.directory), "warnings": list(rec.warnings)})
+    extra = {"recording": str(rec.directory), "warnings": list(rec.warnings)}
+    if gyro_note:
+        extra["gyro_prior"] = gyro_note
+    _print_result(result, rec.meta.truth_heading_deg, args.json, extra)
     return 0 if result.usable else EXIT_REJECTED
 
 
@@ -630,6 +666,7 @@ def _cmd_analyze(args) -> int:
     rec = summarise_recording(args.directory, accel_model, pipeline, _reading_progress("analyze: reading", args.json))
     for w in rec.warnings:
         print(f"north-finder: warning: {w}", file=sys.stderr)
+    rec, _ = _with_gyro_flags(rec, args)
     settings = AnalysisSettings(reference_deg=args.reference_deg,
                                 threshold_deg=args.threshold_deg, max_laps=args.max_laps)
     carousel = is_carousel(rec)

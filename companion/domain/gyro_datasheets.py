@@ -67,6 +67,9 @@ def figures_for(part: str) -> GyroFigures:
 
 
 G_SENSITIVITY_KEY = "gyro_g_sensitivity_dps_per_g"
+PART_KEY = "gyro"
+SUPPLY_HINT = "give it with --gyro-g-sensitivity X (deg/s/g) or --gyro-part NAME"
+"""How `replay` and `analyze` supply what a recording's `sensors` block lacks (cli.py)."""
 
 
 def g_sensitivity_from_sensors(sensors: dict | None) -> tuple[float, str]:
@@ -78,13 +81,38 @@ def g_sensitivity_from_sensors(sensors: dict | None) -> tuple[float, str]:
     value = sensors.get(G_SENSITIVITY_KEY)
     if value is not None:
         return float(value), ""
-    part = sensors.get("gyro")
+    part = sensors.get(PART_KEY)
     name = part.get("part") if isinstance(part, dict) else part
     if name is not None:
         try:
             f = figures_for(str(name))
         except KeyError as exc:
-            raise MethodInputError(f"the recording's sensors block: {exc.args[0]}, and it gives no {G_SENSITIVITY_KEY}") from None
+            raise MethodInputError(f"recording.yaml sensors: {exc.args[0]}, and it gives no sensors.{G_SENSITIVITY_KEY}: "
+                                   f"method 'kalman' needs the gyro's g-sensitivity; {SUPPLY_HINT}") from None
         return f.g_sensitivity_dps_per_g, f"g-sensitivity prior: {f.display_name} data sheet {f.g_sensitivity_dps_per_g} deg/s/g (recording does not give {G_SENSITIVITY_KEY})"
-    raise MethodInputError(f"the recording's sensors block gives neither {G_SENSITIVITY_KEY} nor the gyro part: "
-                           f"method 'kalman' needs the gyro's g-sensitivity (known parts: {', '.join(PART_NAMES)})")
+    raise MethodInputError(f"recording.yaml sensors gives neither sensors.{G_SENSITIVITY_KEY} nor sensors.{PART_KEY} (the part): "
+                           f"method 'kalman' needs the gyro's g-sensitivity; {SUPPLY_HINT} (known parts: {', '.join(PART_NAMES)})")
+
+
+def supplied_gyro(sensors: dict, part: str | None = None, g_sensitivity_dps_per_g: float | None = None) -> tuple[dict, str]:
+    """A copy of a recording's `sensors` with the gyro a user names for it (`replay`/`analyze`
+    --gyro-part / --gyro-g-sensitivity), and a note saying what it replaced. `part` sets `gyro` and drops
+    the recording's own figure, so that the part's data-sheet figure is the prior; the figure sets
+    `gyro_g_sensitivity_dps_per_g`. Neither given: the sensors unchanged, no note."""
+    if part is None and g_sensitivity_dps_per_g is None:
+        return sensors, ""
+    if part is not None and g_sensitivity_dps_per_g is not None:
+        raise MethodInputError("give --gyro-part or --gyro-g-sensitivity, not both")
+    out = dict(sensors)
+    had = f"the recording gives {G_SENSITIVITY_KEY} {sensors[G_SENSITIVITY_KEY]!r}" if sensors.get(G_SENSITIVITY_KEY) is not None \
+        else f"the recording gives gyro {sensors[PART_KEY]!r}" if sensors.get(PART_KEY) is not None else "the recording gives neither"
+    if part is not None:
+        f = figures_for(part)
+        out[PART_KEY] = f.display_name
+        out.pop(G_SENSITIVITY_KEY, None)
+        return out, f"g-sensitivity prior from --gyro-part {f.part}: {f.display_name} data sheet {f.g_sensitivity_dps_per_g} deg/s/g ({had})"
+    assert g_sensitivity_dps_per_g is not None
+    if not (g_sensitivity_dps_per_g >= 0.0 and g_sensitivity_dps_per_g < float("inf")):
+        raise MethodInputError(f"--gyro-g-sensitivity must be a finite number >= 0, got {g_sensitivity_dps_per_g!r}")
+    out[G_SENSITIVITY_KEY] = float(g_sensitivity_dps_per_g)
+    return out, f"g-sensitivity prior from --gyro-g-sensitivity: {g_sensitivity_dps_per_g:g} deg/s/g ({had})"

@@ -88,7 +88,7 @@ def test_missing_g_sensitivity_figure_comes_from_the_recorded_gyro_parts_data_sh
     assert any("ADIS16470 data sheet 0.009 deg/s/g" in n for n in adis.notes)
 
 
-@pytest.mark.parametrize("sensors, match", [({}, "neither gyro_g_sensitivity_dps_per_g nor the gyro part"),
+@pytest.mark.parametrize("sensors, match", [({}, r"neither sensors\.gyro_g_sensitivity_dps_per_g nor sensors\.gyro \(the part\)"),
                                             ({"gyro": "L3GD20"}, "unknown gyro part 'L3GD20'")])
 def test_a_recording_that_names_no_known_gyro_and_no_figure_is_refused(sensors, match):
     dwells, _ = _run("tactical-mems", 1)
