@@ -21,7 +21,8 @@ from companion.service.web.blueos import REQUIRED, package_version
 
 ROOT = Path(__file__).resolve().parents[3]
 DOCKERFILE = ROOT / "deploy" / "blueos" / "Dockerfile"
-SITE_PACKAGES = "/usr/local/lib/python3.11/site-packages/"
+SHIPPED_LINK = "/etc/north-finder"
+"""The image links the installed wheel's companion/_shipped/config here (deploy/blueos/Dockerfile)."""
 # BlueOS core/services/helper/main.py ServiceMetadata: required str fields, then the optional ones
 BLUEOS_OPTIONAL = {"route", "new_page", "extra_query", "avoid_iframes", "sanitized_name", "works_in_relative_paths", "extras"}
 # BlueOS-Extensions-Repository blueos_repository/extension/models.py ExtensionType
@@ -29,20 +30,41 @@ EXTENSION_TYPES = {"device-integration", "example", "theme", "other", "tool"}
 
 
 def _dockerfile():
-    """(labels, the CMD as a list, the final stage's FROM) as Docker reads them (a backslash-newline joins lines)."""
+    """(labels, the CMD as a list, the final stage's FROM) as Docker reads them (a backslash-newline joins
+    lines; ${ARG} is expanded with the ARG's default in a double-quoted value, never in a single-quoted one)."""
     text = DOCKERFILE.read_text().replace("\\\n", "")
-    labels, cmd, base = {}, None, None
+    labels, cmd, base, args = {}, None, None, {}
     for line in text.splitlines():
         line = line.strip()
-        if line.startswith("LABEL "):
+        if line.startswith("ARG "):
+            key, _, value = shlex.split(line[4:])[0].partition("=")
+            args[key] = value
+        elif line.startswith("LABEL "):
+            assert not re.search(r"'[^']*\$\{", line), f"Docker does not expand a variable in single quotes: {line}"
             for part in shlex.split(line[6:]):
                 key, _, value = part.partition("=")
-                labels[key] = value
+                labels[key] = value if key == "readme" else re.sub(r"\$\{(\w+)\}", lambda m: args[m.group(1)], value)
         elif line.startswith("CMD "):
             cmd = json.loads(line[4:])
         elif line.startswith("FROM "):
             base = line.split()[1]
     return labels, cmd, base
+
+
+def test_the_healthcheck_asks_the_pages_status_url_on_the_configs_port(tmp_path):
+    """The HEALTHCHECK's URL is one the page serves (GET /api/status answers 200) on config/blueos.yaml's port."""
+    text = DOCKERFILE.read_text().replace("\\\n", "")
+    check = next(line for line in text.splitlines() if line.startswith("HEALTHCHECK "))
+    url = re.search(r"http://127\.0\.0\.1:(\d+)(/[\w/]*)", check)
+    assert url is not None, check
+    port = int(url.group(1))
+    import os
+    os.environ.pop("NF_WEB_TOKEN", None)
+    assert load_config(ROOT / "config" / "blueos.yaml").service.web.port == port
+    with served(tmp_path) as b:
+        serve_for(b, 1.0)
+        status, _ = while_serving(b, lambda: request(b, "GET", url.group(2)))
+    assert status == 200
 
 
 def test_the_labels_are_the_json_blueos_reads():
@@ -56,9 +78,11 @@ def test_the_labels_are_the_json_blueos_reads():
     assert all(d["CgroupPermissions"] == "rwm" for d in host["Devices"])
     assert host["Binds"] == ["/usr/blueos/extensions/north-finder:/data"]
     authors = json.loads(labels["authors"])
-    assert authors and all(set(a) == {"name", "email"} for a in authors)
+    assert authors and all(set(a) == {"name", "email"} and re.fullmatch(r"[\w.+-]+@[\w-]+(\.[\w-]+)+", a["email"]) for a in authors)
     company = json.loads(labels["company"])
-    assert set(company) == {"name", "about", "email"} and company["name"]
+    assert set(company) == {"name", "about", "email"} and company["name"] and company["email"] == authors[0]["email"]
+    links = json.loads(labels["links"])   # the extensions repository: website, support, docs; the rest extra links
+    assert {"website", "support", "docs"} <= set(links) and all(v.startswith("https://") for v in links.values())
     assert labels["type"] in EXTENSION_TYPES
     tags = json.loads(labels["tags"])
     assert tags and all(t == t.lower() and t.replace("-", "").isalnum() for t in tags) and len(tags) <= 10
@@ -118,12 +142,13 @@ def wheel(tmp_path_factory) -> zipfile.ZipFile:
 
 def test_the_containers_command_is_the_documented_one_and_names_files_in_the_wheel(wheel):
     _, cmd, base = _dockerfile()
-    assert base.startswith("python:3.11-"), "the site-packages path below is python:3.11's"
+    text = DOCKERFILE.read_text()
+    assert base == "debian:trixie-slim" and "ln -s " in text and f" {SHIPPED_LINK}" in text, "the image links the shipped config folder"
     documented = (ROOT / "docs" / "deploy.md").read_text()
     assert f"`{shlex.join(cmd)}`" in documented
     names = set(wheel.namelist())
     paths = [a for a in cmd if a.startswith("/")]
-    assert paths and all(p.startswith(SITE_PACKAGES) and p.removeprefix(SITE_PACKAGES) in names for p in paths)
+    assert paths and all(p.startswith(SHIPPED_LINK + "/") and "companion/_shipped/config/" + p.removeprefix(SHIPPED_LINK + "/") in names for p in paths)
     assert {f"companion/service/web/static/{n}" for n in ("index.html", "app.js", "style.css", "icon.svg")} <= names
     assert "north-finder = companion.app.cli:main" in wheel.read([n for n in names if n.endswith("entry_points.txt")][0]).decode()
 
