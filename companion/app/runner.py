@@ -12,6 +12,7 @@ from companion.storage.calibration_file import load_accel_calibration
 from companion.storage.instance_lock import InstanceLock, recordings_lock
 from companion.storage.output_files import check_writable_directory
 from companion.storage.recording.journal import latest_running
+from companion.service.autopilots import AutopilotKind, autopilot_for
 from companion.service.stage_state import read_stage_intent
 from companion.domain.exceptions import ConfigError
 from companion.app.rig_factory import ConfiguredRig, open_configured_rig
@@ -180,7 +181,7 @@ def open_link(config, clock, truth=None, with_ground_station: bool = True):
                 from sim.vehicle_heading import BaseHeading  # lazy: the simulator loads only when the config asks for it
 
                 truth = BaseHeading(0.0)
-            if sv.autopilot == "px4":
+            if autopilot_for(sv.autopilot).kind is AutopilotKind.PX4:  # the simulated autopilot of that firmware
                 from sim.px4_autopilot import PX4_FACTORY_PARAMS, SimPx4Autopilot  # lazy, as above
 
                 autopilot = SimPx4Autopilot(clock, f"udpout:127.0.0.1:{link.bound_port}", truth, sv.mount_yaw_offset_deg,
