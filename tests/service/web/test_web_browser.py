@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from web_support import TOKEN, serve_for, web_bundle, while_serving
+from web_support import TOKEN, LoopbackApp, serve_for, web_bundle, while_serving
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
@@ -148,20 +148,14 @@ def test_the_page_follows_starts_cancels_and_shows_a_refusal_in_a_real_browser(t
     assert not outcome.ok and "cancelled" in outcome.reason
 
 
-class _PrefixProxy:
+class _PrefixProxy(LoopbackApp):
     """What BlueOS's nginx does for an extension (core/services/helper/main.py setup_nginx_route): serve it
     at /extensionv2/northfinder/, passing the rest of the path, the Host header and the streamed answer on."""
 
     PREFIX = "/extensionv2/northfinder/"
 
     def __init__(self, upstream_port: int):
-        import asyncio
-        import threading
-
         from aiohttp import ClientSession, web
-
-        self.port = None
-        ready = threading.Event()
 
         async def forward(request):
             if not request.path.startswith(self.PREFIX):
@@ -180,27 +174,7 @@ class _PrefixProxy:
                         pass  # the browser left (the event stream when the page closes)
                     return resp
 
-        async def main():
-            app = web.Application()
-            app.router.add_route("*", "/{tail:.*}", forward)
-            runner = web.AppRunner(app, handle_signals=False)
-            await runner.setup()
-            site = web.TCPSite(runner, "127.0.0.1", 0)
-            await site.start()
-            self.port = runner.addresses[0][1]
-            self._stop = asyncio.Event()
-            ready.set()
-            await self._stop.wait()
-            await runner.cleanup()
-
-        self._loop = asyncio.new_event_loop()
-        self._thread = threading.Thread(target=self._loop.run_until_complete, args=(main(),), daemon=True)
-        self._thread.start()
-        ready.wait(30)
-
-    def close(self) -> None:
-        self._loop.call_soon_threadsafe(self._stop.set)
-        self._thread.join(10)
+        super().__init__(forward)
 
 
 def test_the_page_works_behind_blueos_proxy_path(tmp_path):

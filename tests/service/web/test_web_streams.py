@@ -2,18 +2,16 @@
 through a proxy that drops the port as BlueOS's nginx does, the run archive (streamed, replayable), plain
 404s and the version (companion/service/web/server.py)."""
 
-import asyncio
 import http.client
 import io
 import json
 import subprocess
 import sys
 import tarfile
-import threading
 import tracemalloc
 
 import pytest
-from web_support import TOKEN, request, serve_for, served, while_serving
+from web_support import TOKEN, LoopbackApp, request, serve_for, served, while_serving
 
 from companion.domain.version import package_version
 from companion.service.web.server import MAX_CONTROL_STREAMS, MAX_EVENT_CLIENTS, MAX_STREAMS_PER_ADDRESS, write_run_archive
@@ -100,7 +98,7 @@ def test_x_real_ip_counts_only_from_this_computer(tmp_path):
         assert web._address(Fake("127.0.0.1", "not an address")) == "127.0.0.1"
 
 
-class _PortDroppingProxy:
+class _PortDroppingProxy(LoopbackApp):
     """A small reverse proxy doing what BlueOS's nginx location for an extension does
     (bluerobotics/BlueOS core/services/helper/main.py Helper.setup_nginx_route: `proxy_set_header Host $host`,
     X-Real-IP $remote_addr, X-Forwarded-For, X-Forwarded-Proto $scheme): the Host passed on is the browser's
@@ -109,9 +107,7 @@ class _PortDroppingProxy:
     def __init__(self, upstream_port: int):
         from aiohttp import ClientSession, web
 
-        self.port = None
         self.seen_hosts: list[str] = []
-        ready = threading.Event()
 
         async def forward(request):
             host = request.headers.get("Host", "")
@@ -124,27 +120,7 @@ class _PortDroppingProxy:
                                            data=await request.read()) as up:
                     return web.Response(status=up.status, body=await up.read(), headers={"Content-Type": up.headers.get("Content-Type", "")})
 
-        async def main():
-            app = web.Application()
-            app.router.add_route("*", "/{tail:.*}", forward)
-            runner = web.AppRunner(app, handle_signals=False)
-            await runner.setup()
-            site = web.TCPSite(runner, "127.0.0.1", 0)
-            await site.start()
-            self.port = runner.addresses[0][1]
-            self._stop = asyncio.Event()
-            ready.set()
-            await self._stop.wait()
-            await runner.cleanup()
-
-        self._loop = asyncio.new_event_loop()
-        self._thread = threading.Thread(target=self._loop.run_until_complete, args=(main(),), daemon=True)
-        self._thread.start()
-        ready.wait(30)
-
-    def close(self) -> None:
-        self._loop.call_soon_threadsafe(self._stop.set)
-        self._thread.join(10)
+        super().__init__(forward)
 
 
 def _post_via(port: int, headers: dict) -> tuple[int, dict]:

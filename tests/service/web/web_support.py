@@ -80,3 +80,39 @@ class EventStream:
         """The response holds the socket too (the server says Connection: close, so http.client let go of it)."""
         self.response.close()
         self.conn.close()
+
+
+class LoopbackApp:
+    """An aiohttp handler served on a loopback port from a thread of its own (the tests' small proxies):
+    `port` once it listens, `close()` to stop it."""
+
+    def __init__(self, handler):
+        import asyncio
+        import threading
+
+        from aiohttp import web
+
+        self.port = None
+        ready = threading.Event()
+
+        async def main():
+            app = web.Application()
+            app.router.add_route("*", "/{tail:.*}", handler)
+            runner = web.AppRunner(app, handle_signals=False)
+            await runner.setup()
+            site = web.TCPSite(runner, "127.0.0.1", 0)
+            await site.start()
+            self.port = runner.addresses[0][1]
+            self._stop = asyncio.Event()
+            ready.set()
+            await self._stop.wait()
+            await runner.cleanup()
+
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_until_complete, args=(main(),), daemon=True)
+        self._thread.start()
+        ready.wait(30)
+
+    def close(self) -> None:
+        self._loop.call_soon_threadsafe(self._stop.set)
+        self._thread.join(10)
