@@ -52,7 +52,7 @@ from companion.northfinding.attitude import right_handed_tilt_rad
 from companion.northfinding.circular import wrap_360
 from companion.northfinding.dwell_summary import robust_keep
 from companion.northfinding.earth_rate import EARTH_RATE_DPS
-from companion.northfinding.sensor_health import gyro_health
+from companion.northfinding.sensor_health import QUANTISED_MIN_SAMPLES, GyroHealth, gyro_health
 
 CHUNK_TURNS = 1.0
 POLY_DEGREE = 2
@@ -153,7 +153,8 @@ def summarise_leg(d: Dwell, accel_model: AccelTemperatureModel, latitude_deg: fl
         gyro = np.asarray(d.gyro_dps if array is None else array[:, chip, :], dtype=float)
         temp = np.asarray(d.temp_c if d.block.array_temp_c is None else d.block.array_temp_c[:, chip], dtype=float)
         if array is not None:
-            problems = gyro_health(t, gyro).problems()
+            health = gyro_health(t, gyro)
+            problems = health.problems() + turning_stuck_problems(health, gyro)
             if problems:
                 chip_problems.append(f"chip {chip}: " + "; ".join(problems))
                 continue
@@ -170,6 +171,18 @@ def summarise_leg(d: Dwell, accel_model: AccelTemperatureModel, latitude_deg: fl
                                  step, chip))
     slack = leg_slack_deg(t, np.asarray(d.gyro_dps, dtype=float)[:, 2], np.asarray(d.yaw_track_deg, dtype=float))
     return CarouselLegStats(d.lap, d.position, float(d.yaw_deg), tuple(chunks), left_out, tuple(chip_problems), slack)
+
+
+def turning_stuck_problems(health: GyroHealth, gyro_dps: np.ndarray) -> tuple[str, ...]:
+    """A gyro axis that gives one value for a whole turning leg of QUANTISED_MIN_SAMPLES or more samples, in
+    words (empty when none): while the stage turns, the horizontal Earth rate on x and y follows the yaw
+    (and a live gyro's noise never stops), so even a noise-free record changes within a leg; a constant
+    axis is a stuck or frozen output (issue 27). Used per chip of an array; one gyro's legs get the rule
+    through model_check.dwell_problems."""
+    if health.n_samples < QUANTISED_MIN_SAMPLES:
+        return ()
+    return tuple(f"gyro {name} stuck: one value ({float(gyro_dps[0, axis]):g} deg/s) in all {health.n_samples} samples of a turning leg"
+                 for axis, name in ((0, "x"), (1, "y")) if health.constant[axis])
 
 
 def leg_start_count_deg(track_deg: np.ndarray) -> float | None:

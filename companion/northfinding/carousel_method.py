@@ -38,6 +38,7 @@ from companion.northfinding.model_check import (
     apply_check,
     check_estimate,
     chi2_sf,
+    dwell_problems,
     earth_rate_fit_uv,
     stuck_reason,
     with_degradation,
@@ -61,19 +62,26 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
         raise MethodInputError("no carousel leg (segment taken while the yaw stage turned) to estimate from")
     reasons: dict[tuple[int, int], str] = {}
     obs_by_leg: dict[tuple[int, int], list[ChunkObservation]] = {}
-    backlash = estimate_backlash([d.carousel for d in stats if d.carousel is not None and not d.health.problems()])
+    # One gyro: a leg's faults with the rule for a gyro frozen part-way (model_check.dwell_problems: an axis
+    # constant for a whole leg while it varies in others). An array: chip 0's faults leave the leg out; a
+    # chip stuck in a leg is left out of it by summarise_leg (carousel.turning_stuck_problems), so one stuck
+    # chip does not take the others' legs with it.
+    single = not any(d.chips for d in legs)
+    faults = dict(zip(((d.lap, d.position) for d in legs), dwell_problems(legs) if single else [d.health.problems() for d in legs]))
+    backlash = estimate_backlash([d.carousel for d in legs if d.carousel is not None and not faults[(d.lap, d.position)]])
     for d in stats:
         key = (d.lap, d.position)
         if d.carousel is None:
             reasons[key] = "still dwell in a carousel recording: the carousel estimate does not use it"
             continue
-        problems = d.health.problems()
+        problems = faults[key]
         if problems:
             reasons[key] = "sensor fault: " + "; ".join(problems)
             continue
         obs = chunk_observations(d.carousel, latitude_deg, backlash.negative_offset_deg)
         if not obs:
-            reasons[key] = f"leg of {d.carousel.turns:.2f} turns gave no chunk to demodulate (too few samples or too little yaw travel)"
+            reasons[key] = (f"gyro chips left out: {'; '.join(d.carousel.chips_left_out)}" if d.carousel.chips_left_out else
+                            f"leg of {d.carousel.turns:.2f} turns gave no chunk to demodulate (too few samples or too little yaw travel)")
             continue
         obs_by_leg[key] = obs
         reasons[key] = ""
@@ -88,6 +96,7 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
     obs = [o for k in sorted(obs_by_leg, key=lambda k: obs_by_leg[k][0].t_mid_s) for o in obs_by_leg[k]]
     wv = white_variances(obs)
     n_chips = 1 + max(o.chip for o in obs)
+    c0 = min(o.chip for o in obs)  # the first chip with data (chip 0 unless it was left out everywhere)
     fit = fit_chunks(obs, g_sensitivity_dps_per_g, wv)
     laps = sorted({o.lap for o in obs})
     after_h, after_s, per_lap = [], [], []
@@ -115,16 +124,15 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
     dt = _sample_period_s(used_legs)
     notes = (
         f"carousel: {len(obs) // 2} chunks of {sum(d.carousel.turns for d in used_legs):.1f} turns in {len(used_legs)} legs; "
-        f"white noise measured gx {math.sqrt(wv[(0, 0)]):.3g}, gy {math.sqrt(wv[(0, 1)]):.3g} deg/s per sample"
-        f" (density {math.sqrt(wv[(0, 0)] * dt):.3g}, {math.sqrt(wv[(0, 1)] * dt):.3g} deg/s/sqrt(Hz) at {1.0 / dt:.4g} Hz, ARW convention;"
+        f"white noise measured gx {math.sqrt(wv[(c0, 0)]):.3g}, gy {math.sqrt(wv[(c0, 1)]):.3g} deg/s per sample"
+        f" (density {math.sqrt(wv[(c0, 0)] * dt):.3g}, {math.sqrt(wv[(c0, 1)] * dt):.3g} deg/s/sqrt(Hz) at {1.0 / dt:.4g} Hz, ARW convention;"
         f" it holds the table's steps through the cross-axis coupling and the stage's vibration, mostly far from the rotation frequency)"
-        + (f" (chip 0 of {n_chips} fused; their residuals correlate {rho:+.2f}, sigma x {math.sqrt(shared):.2f} for what they share)"
+        + (f" (chip {c0} of {n_chips} fused; their residuals correlate {rho:+.2f}, sigma x {math.sqrt(shared):.2f} for what they share)"
            if n_chips > 1 else "") + "; "
         f"noise at the rotation frequency {math.sqrt(fit.noise_factor):.2f}x white (chi-square {fit.chi2:.0f} for {fit.dof};"
-        f" density there {math.sqrt(fit.noise_factor * wv[(0, 0)] * dt):.3g} deg/s/sqrt(Hz): white, flicker and vibration at the rotation frequency, what the heading's sigma is made of)",
+        f" density there {math.sqrt(fit.noise_factor * wv[(c0, 0)] * dt):.3g} deg/s/sqrt(Hz): white, flicker and vibration at the rotation frequency, what the heading's sigma is made of)",
         "g-sensitivity (deg/s/g) fitted: " + ", ".join(f"{n} {v:+.3g}" for n, v in zip(("xx", "xy", "yx", "yy"), fit.theta[2:])),
-    ) + ((g_sensitivity_note,) if g_sensitivity_note else ()) + ((split[2],) if split[2] else ()) + ((backlash.note,) if backlash.note else ()) + tuple(
-        f"lap {d.lap} leg {d.position}: gyro {p} left out" for d in used_legs for p in d.carousel.chips_left_out)
+    ) + ((g_sensitivity_note,) if g_sensitivity_note else ()) + ((split[2],) if split[2] else ()) + ((backlash.note,) if backlash.note else ()) + _chips_left_out_notes(legs)
     positions = tuple(PositionReport(d.lap, d.position, d.yaw_deg, float("nan") if reasons[(d.lap, d.position)] else float(d.summary.gyro_mean_dps[0]),
                                      reasons[(d.lap, d.position)]) for d in stats)
     result = HeadingResult(
@@ -143,10 +151,22 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
     )
     yaw_cover = _yaw_cover_deg(used_legs)
     check = check_estimate(result, latitude_deg, yaw_cover, earth_rate_fit_uv(fit.theta[:2], fit.cov[:2, :2]), innovations,
-                           stuck_reason([d for d in stats if d.carousel is not None]))
+                           stuck_reason(legs) if single else "")
     if split[0] > 1.0:
         check = with_degradation(check, split[1], split[0])
     return apply_check(result, check)
+
+
+def _chips_left_out_notes(legs) -> tuple[str, ...]:
+    """One note per chip of an array that summarise_leg left out of some legs: how many, and the first
+    leg's reason (a chip stuck for the whole recording would otherwise give a note per leg)."""
+    by_chip: dict[str, list[tuple[int, int, str]]] = {}
+    for d in legs:
+        for p in d.carousel.chips_left_out:
+            chip, _, why = p.partition(": ")
+            by_chip.setdefault(chip, []).append((d.lap, d.position, why))
+    return tuple(f"gyro {chip} left out of {len(v)} of {len(legs)} legs (first lap {v[0][0]} leg {v[0][1]}: {v[0][2]})"
+                 for chip, v in sorted(by_chip.items()))
 
 
 def _lap_consistency(fit, lap_fits) -> InnovationTest | None:

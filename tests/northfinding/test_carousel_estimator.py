@@ -154,3 +154,42 @@ def test_a_one_way_carousel_is_not_biased_by_the_rows_timing():
     r = _estimate(carousel_legs(tr), tr)
     assert abs(wrap_180(r.heading_deg - tr.heading_deg)) < 0.05
     assert any("turned one way only" in n for n in r.notes)
+
+
+def _frozen_from(legs, first: int, axis: int = 0):
+    """The legs with gyro `axis` frozen at its first value of leg `first` from there on (issue 27: a gyro
+    whose output stops part-way through a carousel recording)."""
+    value = float(legs[first].gyro_dps[0, axis])
+    out = list(legs[:first])
+    for d in legs[first:]:
+        g = d.gyro_dps.copy()
+        g[:, axis] = value
+        out.append(d.with_samples(gyro_dps=g))
+    return out
+
+
+def test_a_gyro_frozen_part_way_through_a_carousel_has_its_legs_left_out_and_named():
+    tr = replace(QUIET, white_dps_rthz=2.8e-3, legs_per_lap=8)
+    legs = carousel_legs(tr)
+    first = len(legs) // 2
+    r = _estimate(_frozen_from(legs, first), tr)
+    missing = r.positions_missing
+    assert [(p.lap, p.position) for p in missing] == [(d.lap, d.position) for d in legs[first:]]
+    assert all("gyro x stuck" in p.missing_reason for p in missing)
+    clean = _estimate(legs[:first], tr)
+    assert r.heading_deg == pytest.approx(clean.heading_deg, abs=1e-9)
+
+
+def test_an_array_chip_stuck_in_every_leg_is_left_out_and_named_and_the_others_give_the_heading():
+    tr = replace(QUIET, legs_per_lap=12, g_sensitivity_dps_per_g=0.01)
+    legs = _array(carousel_legs(tr), 2, 3, 0.02)
+    stuck = []
+    for d in legs:
+        arr = d.block.array_gyro_dps.copy()
+        arr[:, 1, 0] = 0.1
+        stuck.append(replace(d, block=replace(d.block, array_gyro_dps=arr)))
+    r = _estimate(stuck, tr)
+    assert r.quality == "ok"
+    assert f"gyro chip 1 left out of {len(legs)} of {len(legs)} legs" in " ".join(r.notes)
+    assert "gyro x stuck" in " ".join(r.notes)
+    assert abs(wrap_180(r.heading_deg - tr.heading_deg)) < 4.0 * r.sigma_deg
