@@ -1,5 +1,6 @@
 """The carousel estimator (carousel.py, carousel_method.py) on known-truth legs (carousel_synth.py)."""
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -193,3 +194,18 @@ def test_an_array_chip_stuck_in_every_leg_is_left_out_and_named_and_the_others_g
     assert f"gyro chip 1 left out of {len(legs)} of {len(legs)} legs" in " ".join(r.notes)
     assert "gyro x stuck" in " ".join(r.notes)
     assert abs(wrap_180(r.heading_deg - tr.heading_deg)) < 4.0 * r.sigma_deg
+
+
+def test_an_array_chip_with_an_impossible_temperature_in_a_leg_is_left_out_of_it_and_named():
+    tr = replace(QUIET, legs_per_lap=12, g_sensitivity_dps_per_g=0.01)
+    legs = _array(carousel_legs(tr), 2, 3, 0.02)
+    clean = _estimate(legs, tr)
+    temp = legs[3].block.array_temp_c.copy()
+    temp[5, 1] = 1e308
+    legs[3] = replace(legs[3], block=replace(legs[3].block, array_temp_c=temp))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        r = _estimate(legs, tr)
+    assert r.quality == "ok"
+    assert f"gyro chip 1 left out of 1 of {len(legs)} legs (first lap {legs[3].lap} leg {legs[3].position}: temperature temp1_c" in " ".join(r.notes)
+    assert abs(wrap_180(r.heading_deg - clean.heading_deg)) < clean.sigma_deg
