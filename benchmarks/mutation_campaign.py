@@ -25,8 +25,12 @@ For every case: a traceback (any exception out of main), a hang (the watchdog, -
 RuntimeWarning reaching the user, or an exit 2 that is not exactly one `north-finder: error:` line are
 findings. A config error must name the file.
 
-The cases are cheap: the base recording is 2 laps of 17 positions, 4-s dwells at 10 Hz (1360 samples),
-configs are checked by `home --at-mark --config FILE --out DIR` (the typed loader, then one small
+The cases are cheap. Two base recordings: format v1, 2 laps of 17 still positions, 4-s dwells at 10 Hz
+(1360 samples); and format v2, a carousel of a 2-chip gyro array (3 laps of 2 turning legs at 10 rpm, 20 Hz,
+900 samples), mutated in the same kinds by column name (a chip's own gyro and temperature columns too, and
+v2's rules: the table rate and the yaw track within a leg), where `caught` is also met by the corrupted
+chip left out of those legs and named. A v2 case runs `replay` (kalman) or `analyze`: the paper's method
+and `allan` refuse a carousel recording by design. Configs are checked by `home --at-mark --config FILE --out DIR` (the typed loader, then one small
 file). Case i is generated from seed + i alone, so `--first i --cases 1` reruns one case.
 
     python3 benchmarks/mutation_campaign.py --cases 10000 --seed 1 --json-out campaign.json
@@ -43,6 +47,7 @@ import gzip
 import io
 import json
 import random
+import re
 import shutil
 import signal
 import sys
@@ -61,9 +66,10 @@ from companion.app.cli import main  # noqa: E402
 from companion.domain.shipped import shipped_config_dir  # noqa: E402
 
 BASE_ARGS = ["--profile", "tactical-mems", "--laps", "2", "--heading", "101.25", "--seed", "2", "--dwell", "4", "--sample-rate", "10"]
-SAMPLES_PER_DWELL = 40
-COLUMNS = ["t_s", "lap", "position", "yaw_deg", "gx_dps", "gy_dps", "gz_dps", "ax_mps2", "ay_mps2", "az_mps2", "temp_c"]
-GX, GY, AX, AY, AZ, TEMP = 4, 5, 7, 8, 9, 10
+V2_BASE_ARGS = ["--profile", "tactical-mems", "--laps", "3", "--heading", "101.25", "--seed", "2", "--schedule", "carousel", "--rate-rpm", "10",
+                "--sample-rate", "20", "--gyro-count", "2"]
+V2_SHARE = 0.35
+"""The fraction of recording cases mutated from the v2 (carousel, gyro array) base."""
 FUZZ_FIELDS = ["nan", "inf", "-inf", "", "1e999", "x", "0x10", "--1", "1,2", "\xff", "-0", "9" * 40, "1e308", "-1e308", "0"]
 BAD_VERSIONS = ["1.0", "3", "0", "true", '"1"', "2.5", "null", "[1]"]
 CONFIGS = ("sim.yaml", "emulated.yaml", "pi.yaml", "sim-paper.yaml", "emulated-icm42688p-x4.yaml")
@@ -84,6 +90,9 @@ class Case:
     corrupted: frozenset | None = None
     same_heading: bool = False
     json_out: bool = True
+    chip: int | None = None
+    """Which chip of an array the corruption is in (None: shared columns, or one gyro): its being left out
+    of the corrupted legs and named ("gyro chip K left out of N of M legs") also meets `caught`."""
 
 
 @dataclass
@@ -98,18 +107,41 @@ class Outcome:
 
 
 class Base:
-    """The base recording's text, parsed once; mutated copies are written to the case directory."""
+    """A base recording's text, parsed once; mutated copies are written to the case directory. Columns
+    are found by name (v1 and v2 differ); `chips`: the gyro chips' (x, y, temperature) columns."""
 
-    def __init__(self, directory: Path):
+    def __init__(self, directory: Path, clean: dict | None = None):
         self.directory = directory
         self.meta = (directory / "recording.yaml").read_text()
+        self.version = int(yaml.safe_load(self.meta)["version"])
         lines = (directory / "samples.csv").read_text().splitlines()
         self.header = lines[0]
+        self.columns = self.header.split(",")
+        self.col = {name: i for i, name in enumerate(self.columns)}
         self.rows = [line.split(",") for line in lines[1:]]
         self.dwells: dict[tuple[int, int], list[int]] = {}
         for i, r in enumerate(self.rows):
             self.dwells.setdefault((int(r[1]), int(r[2])), []).append(i)
         self.keys = sorted(self.dwells)
+        self.chips = [(self.col["gx_dps"], self.col["gy_dps"], self.col["temp_c"])] + [
+            (self.col[f"g{k}x_dps"], self.col[f"g{k}y_dps"], self.col[f"temp{k}_c"]) for k in range(1, 16) if f"g{k}x_dps" in self.col]
+        self.clean = clean or {}
+
+    @property
+    def gx(self) -> int:
+        return self.col["gx_dps"]
+
+    @property
+    def gy(self) -> int:
+        return self.col["gy_dps"]
+
+    @property
+    def accel(self) -> tuple[int, int, int]:
+        return self.col["ax_mps2"], self.col["ay_mps2"], self.col["az_mps2"]
+
+    @property
+    def temp(self) -> int:
+        return self.col["temp_c"]
 
     def write(self, out: Path, rows=None, meta=None, samples_text: str | None = None, gz: bool = False) -> Path:
         out.mkdir(parents=True)
@@ -122,29 +154,36 @@ class Base:
         return out
 
 
-def make_base(work: Path) -> tuple[Base, dict]:
-    """The base recording and its clean replay (kalman) answer, which must be ok."""
-    directory = work / "base"
+def make_base(work: Path, name: str = "base", args: list[str] = BASE_ARGS) -> Base:
+    """A base recording with its clean replay (kalman) answer (Base.clean), which must be ok."""
+    directory = work / name
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-        if main(["simulate", *BASE_ARGS, "--out", str(directory)]) != 0:
-            raise SystemExit("the base recording could not be simulated")
-    base = Base(directory)
+        if main(["simulate", *args, "--out", str(directory)]) != 0:
+            raise SystemExit(f"the base recording {name} could not be simulated")
     out = io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
         status = main(["replay", str(directory), "--json"])
     clean = json.loads(out.getvalue())
     if status != 0 or clean["quality"] != "ok":
-        raise SystemExit(f"the base recording's replay is not ok: {status} {clean['quality']}")
-    return base, clean
+        raise SystemExit(f"the base recording {name}'s replay is not ok: {status} {clean['quality']}")
+    return Base(directory, clean)
+
+
+def make_bases(work: Path) -> tuple[Base, Base]:
+    """(v1 base, v2 base): still dwells of one gyro; a carousel of a 2-chip array."""
+    return make_base(work, "base", BASE_ARGS), make_base(work, "base-v2", V2_BASE_ARGS)
 
 
 def _rows(base: Base) -> list[list[str]]:
     return [list(r) for r in base.rows]
 
 
-def _recording_command(rng: random.Random, rec: Path, work: Path) -> list[str]:
-    """replay (kalman or paper), allan or analyze of a recording, with --json."""
+def _recording_command(rng: random.Random, rec: Path, work: Path, base: Base | None = None) -> list[str]:
+    """replay (kalman or paper), allan or analyze of a recording, with --json; of a v2 (carousel) base,
+    replay (kalman) or analyze only (the paper's method and allan refuse it by design)."""
     pick = rng.random()
+    if base is not None and base.version == 2:
+        pick = 0.0 if pick < 0.7 else 0.95
     if pick < 0.5:
         return ["replay", str(rec), "--json"]
     if pick < 0.7:
@@ -164,41 +203,46 @@ def _caught(rng: random.Random, base: Base, work: Path) -> Case:
     key = rng.choice(base.keys)
     idx = base.dwells[key]
     corrupted: frozenset | None = frozenset({key})
+    chip = rng.randrange(len(base.chips))
+    gx, gy, temp = base.chips[chip]
+    accel = base.accel
     if kind == "gyro_cell":
-        col = rng.choice([GX, GY])
+        col = rng.choice([gx, gy])
         for i in rng.sample(idx, rng.randint(1, 3)):
             rows[i][col] = rng.choice(["1e308", "-1e308", "5000", "-4000.5", "1e30", "123456"])
     elif kind == "accel_cell":
-        col = rng.choice([AX, AY, AZ])
+        col = rng.choice(accel)
         for i in rng.sample(idx, rng.randint(1, 3)):
             rows[i][col] = rng.choice(["1e308", "-1e308", "1e6", "-200", "158", "1e30"])
     elif kind == "accel_zero":
         corrupted = None
         for r in rows:
-            r[AX] = r[AY] = r[AZ] = "0"
+            for c in accel:
+                r[c] = "0"
     elif kind in ("accel_scale_all", "accel_scale_dwell"):
         s = rng.choice([rng.uniform(0.0, 0.6), rng.uniform(1.4, 3.0)])
         targets = range(len(rows)) if kind == "accel_scale_all" else idx
         corrupted = None if kind == "accel_scale_all" else corrupted
         for i in targets:
-            for c in (AX, AY, AZ):
+            for c in accel:
                 rows[i][c] = f"{float(rows[i][c]) * s:.9g}"
     elif kind == "temp_cell":
-        rows[rng.choice(idx)][TEMP] = rng.choice(["1e308", "-1e308", "1e5", "-300", "250"])
+        rows[rng.choice(idx)][temp] = rng.choice(["1e308", "-1e308", "1e5", "-300", "250"])
     elif kind == "gyro_stuck":
-        corrupted = None
-        gx, gy = f"{rng.uniform(-0.5, 0.5):.4f}", f"{rng.uniform(-0.5, 0.5):.4f}"
-        axes = rng.choice([(GX,), (GY,), (GX, GY)])
+        # every leg of this chip: one gyro's recording cannot give a heading; an array's other chips can
+        corrupted = None if len(base.chips) == 1 else frozenset(base.keys)
+        vx, vy = f"{rng.uniform(-0.5, 0.5):.4f}", f"{rng.uniform(-0.5, 0.5):.4f}"
+        axes = rng.choice([(gx,), (gy,), (gx, gy)])
         for r in rows:
-            if GX in axes:
-                r[GX] = gx
-            if GY in axes:
-                r[GY] = gy
+            if gx in axes:
+                r[gx] = vx
+            if gy in axes:
+                r[gy] = vy
     elif kind == "gyro_frozen_part_way":
-        start = rng.randint(4, len(base.keys) - 1)
+        start = rng.randint(min(4, len(base.keys) - 2), len(base.keys) - 1)
         frozen = base.keys[start:]
         corrupted = frozenset(frozen)
-        axes = rng.choice([(GX,), (GY,), (GX, GY)])
+        axes = rng.choice([(gx,), (gy,), (gx, gy)])
         first = base.dwells[frozen[0]][0]
         values = {c: rows[first][c] for c in axes}
         for k in frozen:
@@ -206,13 +250,13 @@ def _caught(rng: random.Random, base: Base, work: Path) -> Case:
                 for c in axes:
                     rows[i][c] = values[c]
     elif kind == "gyro_saturated":
-        col = rng.choice([GX, GY])
+        col = rng.choice([gx, gy])
         v = rng.choice(["250", "-250", "500", "-2000", "31.25"])
         start = rng.randint(0, len(idx) - 10)
         for i in idx[start:start + rng.randint(3, 10)]:
             rows[i][col] = v
     elif kind == "gyro_quantised":
-        col = rng.choice([GX, GY])
+        col = rng.choice([gx, gy])
         levels = [f"{v:.4f}" for v in (0.0, 0.5, -0.5)[: rng.randint(2, 3)]]
         for j, i in enumerate(idx):
             rows[i][col] = levels[j % len(levels)]
@@ -223,7 +267,8 @@ def _caught(rng: random.Random, base: Base, work: Path) -> Case:
         rows = [r for i, r in enumerate(rows) if i not in removed]
         assert n - len(keep) > n / 2
     rec = base.write(work / "rec", rows)
-    return Case(kind, "caught", _recording_command(rng, rec, work), corrupted)
+    chip_of = chip if len(base.chips) > 1 and kind not in ("accel_cell", "accel_zero", "accel_scale_all", "accel_scale_dwell", "dwell_dropouts") else None
+    return Case(f"{kind}{'' if base.version == 1 else ':v2'}", "caught", _recording_command(rng, rec, work, base), corrupted, chip=chip_of)
 
 
 # --- bad input (expect "error") --------------------------------------------------------------------
@@ -233,18 +278,20 @@ def _error(rng: random.Random, base: Base, work: Path) -> Case:
     meta = base.meta
     kinds = ["bad_cell", "long_line", "version", "format", "latitude", "lap_index", "duplicate_key", "unknown_key", "units",
              "time_backwards", "missing_file", "yaml_syntax", "position_beyond", "bad_flag"]
+    if base.version == 2:
+        kinds += ["table_rate_in_leg", "yaw_against_rate", "chip_column_missing"]
     kind = rng.choice(kinds)
     samples_text = None
     if kind == "bad_flag":
         return _bad_flag(rng, base, work)
     if kind == "bad_cell":
         i = rng.randrange(len(rows))
-        rows[i][rng.randrange(len(COLUMNS))] = rng.choice(["nan", "inf", "-inf", "NaN", "x", "", "1e999", "0x1p3", "1,2"])
+        rows[i][rng.randrange(len(base.columns))] = rng.choice(["nan", "inf", "-inf", "NaN", "x", "", "1e999", "0x1p3", "1,2"])
     elif kind == "long_line":
         i = rng.randrange(len(rows))
-        rows[i][rng.choice([GX, AX, TEMP])] += "0" * rng.randint(1030, 200_000)
+        rows[i][rng.choice([base.gx, base.accel[0], base.temp])] += "0" * rng.randint(1030, 200_000)
     elif kind == "version":
-        meta = meta.replace("version: 1\n", "version: " + rng.choice(BAD_VERSIONS) + "\n")
+        meta = meta.replace(f"version: {base.version}\n", "version: " + rng.choice(BAD_VERSIONS) + "\n")
     elif kind == "format":
         meta = meta.replace("format: north-finder-recording", f"format: {rng.choice(['other', 'north-finder', '1', '[a]'])}")
     elif kind == "latitude":
@@ -268,14 +315,25 @@ def _error(rng: random.Random, base: Base, work: Path) -> Case:
         which = rng.choice(["samples.csv", "recording.yaml", "both"])
         for name in (["samples.csv", "recording.yaml"] if which == "both" else [which]):
             (rec / name).unlink()
-        return Case(kind, "error", _recording_command(rng, rec, work))
+        return Case(kind, "error", _recording_command(rng, rec, work, base))
     elif kind == "yaml_syntax":
         meta = meta + rng.choice(["units: [gyro\n", "a: b: c\n", "notes: \"x\n", "\tx: 1\n", "- 1\n"])
+    elif kind == "table_rate_in_leg":  # v2: a leg's table rate is one figure for all its rows
+        i = rng.choice(base.dwells[rng.choice(base.keys)][1:])
+        rows[i][base.col["table_rate_dps"]] = rng.choice(["0", "1e308", "-59.97", "12.5"])
+    elif kind == "yaw_against_rate":  # v2: within a leg the yaw track moves the way the table turns
+        i = rng.choice(base.dwells[rng.choice(base.keys)][1:])
+        rows[i][base.col["yaw_deg"]] = rng.choice(["-1e6", "1e6", "720.5"])
+    elif kind == "chip_column_missing":  # v2: a gyro array's column dropped from the header and every row
+        name = rng.choice([c for c in base.columns if c.startswith(("g1", "temp1"))])
+        j = base.col[name]
+        text = "\n".join([",".join(base.columns[:j] + base.columns[j + 1:])] + [",".join(r[:j] + r[j + 1:]) for r in rows]) + "\n"
+        samples_text = text
     else:  # position_beyond positions_per_lap
         i = rng.randrange(len(rows))
         rows[i][2] = rng.choice(["17", "40", "1000"])
     rec = base.write(work / "rec", rows, meta, samples_text)
-    return Case(kind, "error", _recording_command(rng, rec, work))
+    return Case(kind if base.version == 1 else f"{kind}:v2", "error", _recording_command(rng, rec, work, base))
 
 
 SIM_VALID = {
@@ -284,12 +342,20 @@ SIM_VALID = {
     "--base-tilt": lambda r: [f"{r.uniform(-2, 2):.2f}", f"{r.uniform(-2, 2):.2f}"],
     "--missed-step-probability": lambda r: "0", "--yaw-backlash-steps": lambda r: f"{r.uniform(0, 4):.1f}",
 }
+SIM_VALID_CAROUSEL = {
+    "--rate-rpm": lambda r: f"{r.uniform(1, 14.7):.2f}", "--leg-turns": lambda r: f"{r.uniform(0.3, 1.0):.2f}",
+    "--wrap-limit-turns": lambda r: f"{r.uniform(1.0, 3.0):.2f}", "--yaw-speed-ripple": lambda r: f"{r.uniform(0, 0.1):.3f}",
+    "--gyro-count": lambda r: str(r.randint(1, 3)),
+}
 SIM_BAD = {
     "--laps": ["0", "-1", "x", "1.5", "1e9", "", "10001"], "--heading": ["nan", "inf", "361", "-1e300", "x", ""],
     "--seed": ["-1", "x", str(2**64), "1.5"], "--dwell": ["0", "-5", "nan", "inf", "x", ""], "--sample-rate": ["0", "-10", "1e9", "nan", "4001"],
     "--latitude": ["90", "95", "-89.5", "nan", "x"], "--gyro-count": ["0", "99", "x"], "--profile": ["no-such-profile", "", " "],
     "--missed-step-probability": ["2", "-1", "nan"], "--yaw-backlash-steps": ["-1", "65", "nan"], "--out": ["", " ", "a\0b"],
+    "--rate-rpm": ["0", "-1", "15", "nan", "x"], "--leg-turns": ["0", "-1", "nan"], "--wrap-limit-turns": ["0", "-2", "inf"],
+    "--yaw-speed-ripple": ["-0.1", "2", "nan"],
 }
+CAROUSEL_ONLY = ("--rate-rpm", "--leg-turns", "--wrap-limit-turns", "--yaw-speed-ripple")
 OTHER_BAD = [
     ["replay", "{rec}", "--method", "bogus"], ["replay", ""], ["replay", "{rec}", "--accel-calibration", ""],
     ["replay", "{rec}", "--accel-calibration", "{work}/none.yaml"], ["analyze", "{rec}", "--max-laps", "0"],
@@ -313,14 +379,24 @@ def _bad_flag(rng: random.Random, base: Base, work: Path) -> Case:
 
 
 def _simulate_flags(rng: random.Random, work: Path, bad: bool) -> tuple[list[str], str]:
+    """A simulate flag set, the paper's schedule (v1) or the carousel (v2), valid or with one bad value."""
+    carousel = rng.random() < 0.35
     flags = {"--profile": rng.choice(["tactical-mems", "ideal", "datasheet-mpu9250", "icm42688p", "adis16470"]), "--laps": str(rng.randint(1, 2)),
              "--heading": f"{rng.uniform(-360, 360):.2f}", "--seed": str(rng.randint(0, 10**6)), "--out": str(work / "sim" / "rec"),
-             "--dwell": "2", "--sample-rate": "10"}
-    for name in rng.sample(sorted(SIM_VALID), rng.randint(0, 3)):
-        flags[name] = SIM_VALID[name](rng)
+             "--sample-rate": "10"}
+    valid = dict(SIM_VALID)
+    if carousel:
+        flags["--schedule"] = "carousel"
+        valid = {k: v for k, v in valid.items() if k != "--dwell"} | SIM_VALID_CAROUSEL
+    else:
+        flags["--dwell"] = "2"
+    for name in rng.sample(sorted(valid), rng.randint(0, 3)):
+        flags[name] = valid[name](rng)
+    if carousel and float(flags.get("--leg-turns", "1")) > float(flags.get("--wrap-limit-turns", "1")):
+        flags["--wrap-limit-turns"] = flags.get("--leg-turns", "1")
     which = ""
     if bad:
-        which = rng.choice(sorted(SIM_BAD))
+        which = rng.choice([k for k in sorted(SIM_BAD) if carousel or k not in CAROUSEL_ONLY])
         flags[which] = rng.choice(SIM_BAD[which])
     argv = ["simulate"]
     for name, value in flags.items():
@@ -351,7 +427,7 @@ def _clean(rng: random.Random, base: Base, work: Path) -> Case:
         rng.shuffle(items)
         meta = yaml.safe_dump(dict(items), sort_keys=False, default_flow_style=kind == "meta_flow_style", width=10**6)
     elif kind == "cells_exponent":
-        cols = rng.sample([GX, GY, 6, AX, AY, AZ, TEMP], rng.randint(1, 4))
+        cols = rng.sample([base.gx, base.gy, base.col["gz_dps"], *base.accel, base.temp], rng.randint(1, 4))
         for r in rows:
             for c in cols:
                 r[c] = repr(float(r[c])) if rng.random() < 0.5 else f"{float(r[c]):.17e}"
@@ -365,7 +441,7 @@ def _clean(rng: random.Random, base: Base, work: Path) -> Case:
         samples_text = text[: len(text) - rng.randint(2, 30)]
         same = False
     rec = base.write(work / "rec", rows, meta, samples_text, gz)
-    return Case(kind, "clean", _recording_command(rng, rec, work), same_heading=same)
+    return Case(kind if base.version == 1 else f"{kind}:v2", "clean", _recording_command(rng, rec, work, base), same_heading=same)
 
 
 # --- fuzz with no known meaning (expect "any") -------------------------------------------------------
@@ -399,7 +475,7 @@ def _any(rng: random.Random, base: Base, work: Path) -> Case:
     elif kind == "field":
         rows = _rows(base)
         for _ in range(rng.randint(1, 3)):
-            rows[rng.randrange(len(rows))][rng.randrange(len(COLUMNS))] = rng.choice(FUZZ_FIELDS)
+            rows[rng.randrange(len(rows))][rng.randrange(len(base.columns))] = rng.choice(FUZZ_FIELDS)
         text = None
     elif kind == "meta_flip":
         b = bytearray(meta.encode())
@@ -412,17 +488,18 @@ def _any(rng: random.Random, base: Base, work: Path) -> Case:
     elif kind == "undetectable_sign_flip":
         rows = _rows(base)
         for r in rows:
-            r[GX], r[GY] = _negated(r[GX]), _negated(r[GY])
+            r[base.gx], r[base.gy] = _negated(r[base.gx]), _negated(r[base.gy])
         text = None
     elif kind == "undetectable_yaw_shift":
         rows = _rows(base)
         for r in rows:
-            r[3] = f"{float(r[3]) + 90.0:.6f}"
+            r[base.col["yaw_deg"]] = f"{float(r[base.col['yaw_deg']]) + 90.0:.6f}"
         text = None
     else:  # undetectable_scale: 1 % on both gyro axes, within a MEMS part's tolerance
         rows = _rows(base)
         for r in rows:
-            r[GX], r[GY] = f"{float(r[GX]) * 1.01:.6g}", f"{float(r[GY]) * 1.01:.6g}"
+            for c in [c for chip in base.chips for c in chip[:2]]:
+                r[c] = f"{float(r[c]) * 1.01:.6g}"
         text = None
     rec = work / "rec"
     rec.mkdir(parents=True)
@@ -430,7 +507,7 @@ def _any(rng: random.Random, base: Base, work: Path) -> Case:
     if text is None:
         text = "\n".join([base.header] + [",".join(r) for r in rows]) + "\n"
     (rec / "samples.csv").write_bytes(text.encode("utf-8", "surrogateescape"))
-    return Case(kind, "any", _recording_command(rng, rec, work))
+    return Case(kind if base.version == 1 else f"{kind}:v2", "any", _recording_command(rng, rec, work, base))
 
 
 def _negated(cell: str) -> str:
@@ -509,9 +586,11 @@ def _key_paths(d, prefix=()) -> list[tuple]:
 GENERATORS = {"caught": (_caught, 0.35), "error": (_error, 0.25), "clean": (_clean, 0.15), "any": (_any, 0.25)}
 
 
-def generate(index: int, seed: int, base: Base, work: Path) -> Case:
+def generate(index: int, seed: int, bases: tuple[Base, Base], work: Path) -> Case:
+    """Case `index`: its generator (GENERATORS' weights) and its base (v2 with V2_SHARE), from seed and index alone."""
     rng = random.Random(seed * 1_000_003 + index)
     pick = rng.random()
+    base = bases[1] if rng.random() < V2_SHARE else bases[0]
     total = 0.0
     for gen, weight in GENERATORS.values():
         total += weight
@@ -581,6 +660,9 @@ def judge(case: Case, o: Outcome, clean_heading: float) -> list[str]:
         elif answer.get("quality") == "ok":
             missing = {(m["lap"], m["position"]) for m in answer.get("positions_missing", [])}
             left_out = case.corrupted is not None and "positions_missing" in answer and case.corrupted <= missing
+            if not left_out and case.corrupted is not None and case.chip is not None:
+                named = _chip_left_out_legs(answer, case.chip)
+                left_out = named is not None and len(case.corrupted - missing) <= named
             if not left_out:
                 found.append("ok from corrupt data")
     if case.expect == "clean":
@@ -592,6 +674,15 @@ def judge(case: Case, o: Outcome, clean_heading: float) -> list[str]:
             if answer.get("heading_deg") is None or abs(answer["heading_deg"] - clean_heading) > 1e-9:
                 found.append(f"benign change moved the heading: {answer.get('heading_deg')} vs {clean_heading}")
     return found
+
+
+def _chip_left_out_legs(answer: dict, chip: int) -> int | None:
+    """How many legs the answer's notes say chip `chip` of an array was left out of (None: not named)."""
+    for note in answer.get("notes") or []:
+        m = re.match(rf"gyro chip {chip} left out of (\d+) of \d+ legs", str(note))
+        if m:
+            return int(m.group(1))
+    return None
 
 
 def _answer(text: str) -> dict | None:
@@ -632,17 +723,17 @@ def campaign(cases: int, seed: int, first: int = 0, timeout_s: float = 60.0, pro
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="nf-campaign-") as tmp:
         root = Path(tmp)
-        base, clean = make_base(root)
+        bases = make_bases(root)
         for index in range(first, first + cases):
             work = root / "case"
             shutil.rmtree(work, ignore_errors=True)
             work.mkdir()
-            case = generate(index, seed, base, work)
+            case = generate(index, seed, bases, work)
             o = run_case(case.argv, timeout_s)
-            problems = judge(case, o, clean["heading_deg"])
+            problems = judge(case, o, case_base_heading(case, bases))
             report.cases += 1
             report.by_expect[case.expect] += 1
-            report.by_kind[case.kind.split(":")[0]] += 1
+            report.by_kind[case.kind.split(":")[0] + (":v2" if case.kind.endswith(":v2") else "")] += 1
             report.status["hang" if o.hung else ("traceback" if o.exception else o.status)] += 1
             if case.kind.startswith("undetectable") and o.status == 0:
                 a = _answer(o.out)
@@ -660,6 +751,11 @@ def campaign(cases: int, seed: int, first: int = 0, timeout_s: float = 60.0, pro
                       file=sys.stderr, flush=True)
     report.seconds = time.perf_counter() - t_start
     return report
+
+
+def case_base_heading(case: Case, bases: tuple[Base, Base]) -> float:
+    """The clean replay heading of the base the case was made from (v2 kinds end in ':v2')."""
+    return float(bases[1 if case.kind.endswith(":v2") else 0].clean["heading_deg"])
 
 
 def merge_reports(paths) -> dict:

@@ -58,9 +58,27 @@ def test_the_watchdog_stops_a_case_that_runs_too_long(monkeypatch):
 
 
 def test_a_case_is_generated_from_its_index_alone(tmp_path):
-    base, _ = campaign.make_base(tmp_path)
+    bases = campaign.make_bases(tmp_path)
     def argv(i, name):
         work = tmp_path / name
-        return [a.replace(str(work), "WORK") for a in campaign.generate(i, 3, base, work).argv]
+        return [a.replace(str(work), "WORK") for a in campaign.generate(i, 3, bases, work).argv]
 
     assert [argv(i, f"a{i}") for i in range(8)] == [argv(i, f"b{i}") for i in range(8)]
+
+
+def test_the_v2_base_is_a_carousel_of_a_gyro_array_and_its_cases_are_drawn(tmp_path):
+    v1, v2 = campaign.make_bases(tmp_path)
+    assert (v1.version, len(v1.chips)) == (1, 1)
+    assert (v2.version, len(v2.chips)) == (2, 2) and "table_rate_dps" in v2.col
+    kinds = [campaign.generate(i, 3, (v1, v2), tmp_path / f"c{i}").kind for i in range(60)]
+    assert 5 < sum(k.endswith(":v2") for k in kinds) < 40
+
+
+def test_a_chip_of_an_array_left_out_of_the_corrupted_legs_and_named_meets_caught():
+    corrupt = campaign.Case("gyro_stuck:v2", "caught", ["replay", "r", "--json"], frozenset({(0, 0), (0, 1), (1, 0)}), chip=1)
+    named = '{"quality": "ok", "positions_missing": [], "notes": ["gyro chip 1 left out of 3 of 3 legs (first lap 0 leg 0: ...)"]}'
+    too_few = '{"quality": "ok", "positions_missing": [], "notes": ["gyro chip 1 left out of 2 of 3 legs (first lap 0 leg 0: ...)"]}'
+    other_chip = '{"quality": "ok", "positions_missing": [], "notes": ["gyro chip 0 left out of 3 of 3 legs (first lap 0 leg 0: ...)"]}'
+    assert campaign.judge(corrupt, campaign.Outcome(0, named, "", 0.1), 0.0) == []
+    assert campaign.judge(corrupt, campaign.Outcome(0, too_few, "", 0.1), 0.0) == ["ok from corrupt data"]
+    assert campaign.judge(corrupt, campaign.Outcome(0, other_chip, "", 0.1), 0.0) == ["ok from corrupt data"]
