@@ -37,6 +37,15 @@ function tookIt(confirming, accepted, heading) {
   return confirming ? "checking..." : (accepted === null || accepted === undefined) && (heading === null || heading === undefined) ? "-" : yesNo(accepted);
 }
 
+// what the autopilot is given: the heading with its sigma and which kind it is (anytime injection,
+// service.inject_below_sigma_deg: "provisional" while a run still refines it, "final" once its stop rule ended it)
+function injectedText(inj) {
+  if (inj.heading_deg === null || inj.heading_deg === undefined) return inj.lost_reason ? `none (${inj.lost_reason})` : "none";
+  const kind = inj.heading_kind === "provisional" ? ", provisional: a run is still refining it"
+    : inj.heading_kind === "final" ? " (final)" : "";
+  return `${num(inj.heading_deg, 2)} ± ${num(inj.sigma_deg, 2)} deg${kind}${inj.enabled ? "" : " (injection off: NF_INJECT = 0)"}`;
+}
+
 const HINTS = {
   idle: "waiting for a start command (automatic alignment is off)",
   idle_auto: "waiting: starts by itself when disarmed and still (automatic alignment), or on a start command",
@@ -72,8 +81,7 @@ function render(s) {
   text("temp", s.temp_c === null || s.temp_c === undefined ? "-" : `${num(s.temp_c, 1)} degC`);
   text("stage", s.stage ? (s.stage.known ? "known" : `UNKNOWN: ${s.stage.reason}`) : "-");
   const inj = s.injection || {};
-  text("inj", inj.heading_deg === null || inj.heading_deg === undefined ? (inj.lost_reason ? `none (${inj.lost_reason})` : "none")
-    : `${num(inj.heading_deg, 2)} ± ${num(inj.sigma_deg, 2)} deg${inj.enabled ? "" : " (injection off: NF_INJECT = 0)"}`);
+  text("inj", injectedText(inj));
   text("accepted", tookIt(inj.confirming, inj.accepted, inj.heading_deg));
   text("accepted-detail", inj.detail || "");
   text("ekf", inj.ekf_error_deg === null || inj.ekf_error_deg === undefined ? "-" : `${num(inj.ekf_error_deg, 2)} deg`);
@@ -414,7 +422,7 @@ function showLink() {
   text("banner-text", `${what}${since}${how}${tokenNote}.${figures}`);
 }
 
-window.addEventListener("DOMContentLoaded", () => {
+if (typeof window !== "undefined") window.addEventListener("DOMContentLoaded", () => {
   $("start").addEventListener("click", () => send("api/start", startBody()));
   $("cancel").addEventListener("click", () => send("api/cancel", {}));
   // a token typed in: follow with it (a reserved stream, never refused for want of a slot)
@@ -423,3 +431,5 @@ window.addEventListener("DOMContentLoaded", () => {
   setInterval(showLink, 500);
   connect();
 });
+// node (tests/service/web/test_web_page_text.py) reads the page's pure text functions from here
+if (typeof module !== "undefined") module.exports = { injectedText, tookIt, duration };
