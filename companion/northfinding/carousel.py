@@ -25,8 +25,18 @@ turns of one leg (CHUNK_TURNS, the leg's remainder joins its last chunk): a bias
 (the table rate's cross-axis coupling and misalignment flip with the direction) and a slow drift, both
 nearly orthogonal to a signal at the rotation frequency over whole turns.
 
+Table rate: the chip's cross-axis coupling puts c_x gz, c_y gz into x and y (gz the chip's own z gyro, the
+table's rate): a bias per direction, but the stage turns in steps, so gz is a pulse train (at 10 rpm and
+100 Hz 3 or 4 steps a sample: 52.7 or 70.3 deg/s) and a gear's once-per-turn speed ripple is in it too.
+Each chunk regresses x and y on its gz as one more nuisance column (TABLE_RATE_REGRESSOR; left out where gz
+is constant within the chunk): before, the pulse train through a 1.25 % coupling counted as white noise
+(0.03 deg/s a sample against the ICM-42688-P's 0.02), weighted the two axes unequally, and a 1 % ripple
+through a 5 % coupling biased the heading by 0.8 deg (tests/northfinding/test_carousel_axis_alignment.py).
+The coupling's skew part about z, (m_xy - m_yx) / 2, turns the gyro's axes against the sensor frame: that
+is a heading error no turning about z can see (methods.alignment_floor_sd_deg puts it in the sigma).
+
 Sufficient statistics (constant memory, like DwellStats): per chunk, the cross-product matrix of the
-regressors [cos psi, sin psi, polynomial, the (u, v) coefficients of x and y, a_h, temperature, z_x, z_y]; samples are
+regressors [cos psi, sin psi, polynomial, the (u, v) coefficients of x and y, a_h, temperature, gz, z_x, z_y]; samples are
 summarised as a leg is read and dropped.
 
 Estimation: per chunk and axis the polynomial is eliminated (Schur complement) and the chunk's signal
@@ -56,6 +66,7 @@ from companion.northfinding.sensor_health import gyro_health
 
 CHUNK_TURNS = 1.0
 POLY_DEGREE = 2
+TABLE_RATE_REGRESSOR = True
 
 
 def drift_degree(turns: float) -> int:
@@ -73,8 +84,9 @@ _EX = slice(2 + _N_POLY, 4 + _N_POLY)
 _EY = slice(4 + _N_POLY, 6 + _N_POLY)
 _GRAV = slice(6 + _N_POLY, 8 + _N_POLY)
 _TEMP = 8 + _N_POLY
-_ZX, _ZY = 9 + _N_POLY, 10 + _N_POLY
-N_COLUMNS = 11 + _N_POLY
+_GZ = 9 + _N_POLY
+_ZX, _ZY = 10 + _N_POLY, 11 + _N_POLY
+N_COLUMNS = 12 + _N_POLY
 N_PARAMS = 8
 """theta = (u, v, G_xx, G_xy, G_yx, G_yy, k_x, k_y)."""
 
@@ -167,7 +179,7 @@ def summarise_leg(d: Dwell, accel_model: AccelTemperatureModel, latitude_deg: fl
             if sel.size < 2 * N_COLUMNS:
                 continue
             chunks.append(_chunk(t[sel], yaw[sel], roll[sel], pitch[sel], temp[sel], gyro[sel, 0], gyro[sel, 1], t[a], t[b - 1], yaw[a], yaw[b - 1],
-                                 step, chip))
+                                 step, chip, gyro[sel, 2]))
     slack = leg_slack_deg(t, np.asarray(d.gyro_dps, dtype=float)[:, 2], np.asarray(d.yaw_track_deg, dtype=float))
     return CarouselLegStats(d.lap, d.position, float(d.yaw_deg), tuple(chunks), left_out, tuple(chip_problems), slack)
 
@@ -271,8 +283,9 @@ def estimate_backlash(legs: list[CarouselLegStats]) -> BacklashEstimate:
                                    "reversal: the rotor's lag within a step is in it): counter-clockwise legs' yaw moved by it")
 
 
-def _chunk(t, yaw_deg, roll, pitch, temp, gx, gy, t0, t1, yaw0, yaw1, step_deg, chip=0) -> CarouselChunk:
-    """step_deg: the yaw between samples, so that n samples cover n steps of travel (whole turns count as such)."""
+def _chunk(t, yaw_deg, roll, pitch, temp, gx, gy, t0, t1, yaw0, yaw1, step_deg, chip=0, gz=None) -> CarouselChunk:
+    """step_deg: the yaw between samples, so that n samples cover n steps of travel (whole turns count as such).
+    gz: the chip's z gyro, the table rate's regressor (TABLE_RATE_REGRESSOR); None: zeros (not used)."""
     psi = np.radians(yaw_deg)
     c, s = np.cos(psi), np.sin(psi)
     cth, sth, cph, sph = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
@@ -283,6 +296,7 @@ def _chunk(t, yaw_deg, roll, pitch, temp, gx, gy, t0, t1, yaw0, yaw1, step_deg, 
         -cph * s + sth * sph * c, -cph * c - sth * sph * s,
         -sth, sph * cth,
         temp,
+        np.zeros(t.size) if gz is None else np.asarray(gz, dtype=float) - float(np.mean(gz)),
         gx, gy,
     ]
     w = np.column_stack(cols)
@@ -291,6 +305,21 @@ def _chunk(t, yaw_deg, roll, pitch, temp, gx, gy, t0, t1, yaw0, yaw1, step_deg, 
     span = max(t1 - t0, 0.0)
     return CarouselChunk(float(t0), float(t1), int(t.size), float((yaw1 - yaw0) / span) if span > 0 else 0.0,
                          float((abs(yaw1 - yaw0) + step_deg) / 360.0), w.T @ w, int(chip))
+
+
+def _informative(cross: np.ndarray, col: int, others: list[int]) -> bool:
+    """Whether column col varies within the chunk beyond the columns `others` (its residual sum of squares
+    after them more than 1e-9 of its own): a table rate that is constant to rounding (a smooth stage, a
+    noise-free z gyro) says nothing and would make the nuisance block singular."""
+    own = float(cross[col, col])
+    if not own > 0:
+        return False
+    b = cross[np.ix_(others, [col])]
+    try:
+        rest = own - float((b.T @ np.linalg.solve(cross[np.ix_(others, others)], b))[0, 0])
+    except np.linalg.LinAlgError:
+        return False
+    return rest > 1e-9 * own
 
 
 @dataclass(frozen=True)
@@ -329,6 +358,8 @@ def chunk_observations(leg: CarouselLegStats, latitude_deg: float, negative_yaw_
             gcol = _GRAV.start + axis
             basis = _EX if axis == 0 else _EY
             idx_p = list(range(_POLY.start, _POLY.start + drift_degree(ch.turns) + 1))
+            if TABLE_RATE_REGRESSOR and _informative(s, _GZ, idx_p):
+                idx_p.append(_GZ)
             idx_q = [_COS, _SIN, basis.start, basis.start + 1, _GRAV.start, _GRAV.start + 1, _TEMP]
             # Cross products with z' = z - V g: the linear map applied to the z row and column.
             lin = np.zeros((N_COLUMNS, len(idx_q) + len(idx_p) + 1))

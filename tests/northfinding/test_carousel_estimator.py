@@ -83,7 +83,18 @@ def test_errors_stay_within_their_sigma_on_a_consumer_gyro():
     assert 0.4 < np.std(z) < 1.6
 
 
-def test_a_speed_ripple_that_flips_with_the_direction_is_found_and_degrades():
+def test_a_speed_ripple_through_the_cross_axis_coupling_is_removed_on_the_z_gyro():
+    """The ripple's rate reaches x and y through the coupling as c x gz: the chunk's regressor on the chip's
+    own z gyro takes it (before it: 0.83 deg off, degraded with sigma 78 deg)."""
+    tr = replace(QUIET, speed_ripple=0.01, cross_axis=0.05, legs_per_lap=16, g_sensitivity_dps_per_g=0.0)
+    r = _estimate(carousel_legs(tr), tr)
+    assert r.quality == "ok"
+    assert abs(wrap_180(r.heading_deg - tr.heading_deg)) < 0.05 and r.sigma_deg < 0.05
+
+
+def test_an_error_that_flips_with_the_direction_is_found_and_degrades(monkeypatch):
+    """The direction check, on an error the model does not take: the same ripple with the z-gyro regressor off."""
+    monkeypatch.setattr("companion.northfinding.carousel.TABLE_RATE_REGRESSOR", False)
     tr = replace(QUIET, speed_ripple=0.01, cross_axis=0.05, legs_per_lap=16, g_sensitivity_dps_per_g=0.0)
     r = _estimate(carousel_legs(tr), tr)
     assert r.quality == "degraded"
