@@ -128,7 +128,7 @@ def one_run(profile_label: str, latitude: float, seed: int, schedule_name: str, 
     lap_s = simulate_dwells(sc, 1, sched, profile=profile).lap_s
     laps = max(1, int(cap_h * 3600.0 // lap_s))
     run = simulate_dwells(sc, laps, sched, profile=profile)
-    sensors = {"gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g}
+    sensors = {"gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g, "gyro_cross_axis_max": profile.gyro.misalignment_max_rad}
     err, sig = np.full(laps, np.nan), np.full(laps, np.nan)
     quality, final = "error", (np.nan, np.nan)
     try:

@@ -46,7 +46,8 @@ def build_sim_rig(
 def sim_sensors(scenario: SimScenario, profile: NoiseProfile) -> dict:
     """The recording's `sensors` metadata for a simulated rig: what a real rig would state of its parts."""
     return {"simulated": True, "profile": scenario.profile, "seed": scenario.seed,
-            "gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g}
+            "gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g,
+            "gyro_cross_axis_max": profile.gyro.misalignment_max_rad}
 
 
 def simulate_recording(

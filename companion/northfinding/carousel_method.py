@@ -49,10 +49,13 @@ MIN_CHUNKS_PER_DIRECTION = 4
 
 
 def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float, g_sensitivity_note: str = "",
-                      bias_epochs_s: tuple[float, ...] = ()) -> HeadingResult:
+                      bias_epochs_s: tuple[float, ...] = (), axis_alignment_sd_deg: float = 0.0, axis_alignment_note: str = "") -> HeadingResult:
     """stats: DwellStats (dwell_stats.py), those with a carousel leg are used. g_sensitivity_dps_per_g: the
     prior s.d. of the g-sensitivity nuisance (as kalman_method.estimate_kalman). bias_epochs_s needs no
-    handling: every chunk has its own bias."""
+    handling: every chunk has its own bias. axis_alignment_sd_deg: the s.d. of one chip's gyro x-y axes'
+    rotation about z against the sensor frame (alignment_floor_sd_deg): a heading error that turning about
+    z cannot see and time does not average, added to every sigma in quadrature (over the chip count: each
+    chip its own)."""
     if not (np.isfinite(g_sensitivity_dps_per_g) and g_sensitivity_dps_per_g >= 0.0):
         raise MethodInputError(f"g_sensitivity_dps_per_g must be a finite number >= 0, got {g_sensitivity_dps_per_g!r}")
     stats = list(stats)
@@ -110,6 +113,10 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
         fit = replace(fit, cov=fit.cov * shared, sigma_deg=fit.sigma_deg * math.sqrt(shared))
         lap_fits = [replace(f, cov=f.cov * shared) for f in lap_fits]
     innovations = _lap_consistency(fit, lap_fits)
+    if axis_alignment_sd_deg > 0.0:
+        floor = axis_alignment_sd_deg / math.sqrt(n_chips)
+        after_s = [math.hypot(v, floor) for v in after_s]
+        fit = replace(fit, sigma_deg=math.hypot(fit.sigma_deg, floor))
     split = _direction_split(obs, g_sensitivity_dps_per_g, wv)
     used_legs = [d for d in legs if reasons.get((d.lap, d.position)) == ""]
     dt = _sample_period_s(used_legs)
@@ -123,7 +130,7 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
         f"noise at the rotation frequency {math.sqrt(fit.noise_factor):.2f}x white (chi-square {fit.chi2:.0f} for {fit.dof};"
         f" density there {math.sqrt(fit.noise_factor * wv[(0, 0)] * dt):.3g} deg/s/sqrt(Hz): white, flicker and vibration at the rotation frequency, what the heading's sigma is made of)",
         "g-sensitivity (deg/s/g) fitted: " + ", ".join(f"{n} {v:+.3g}" for n, v in zip(("xx", "xy", "yx", "yy"), fit.theta[2:])),
-    ) + ((g_sensitivity_note,) if g_sensitivity_note else ()) + ((split[2],) if split[2] else ()) + ((backlash.note,) if backlash.note else ()) + tuple(
+    ) + ((g_sensitivity_note,) if g_sensitivity_note else ()) + ((axis_alignment_note,) if axis_alignment_note else ()) + ((split[2],) if split[2] else ()) + ((backlash.note,) if backlash.note else ()) + tuple(
         f"lap {d.lap} leg {d.position}: gyro {p} left out" for d in used_legs for p in d.carousel.chips_left_out)
     positions = tuple(PositionReport(d.lap, d.position, d.yaw_deg, float("nan") if reasons[(d.lap, d.position)] else float(d.summary.gyro_mean_dps[0]),
                                      reasons[(d.lap, d.position)]) for d in stats)

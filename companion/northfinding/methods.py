@@ -1,6 +1,7 @@
 """The selectable estimation methods, by name. Each takes the dwells' statistics (DwellStats, summarised
 once by the caller) and returns a HeadingResult."""
 
+import math
 from collections.abc import Sequence
 
 from companion.domain.enums import Method
@@ -61,11 +62,39 @@ def estimate_heading(
     if method == Method.KALMAN:
         g, note = g_sensitivity_from_sensors(sensors)
         if moving:
-            result = estimate_carousel(stats, latitude_deg, g, note, tuple(bias_epochs_s))
+            align_sd, align_note = alignment_floor_sd_deg(sensors)
+            result = estimate_carousel(stats, latitude_deg, g, note, tuple(bias_epochs_s), align_sd, align_note)
             return with_gravity_check(result, _used_gravity_g(result, stats))
         result = estimate_kalman(stats, latitude_deg, accel_model, g, tuple(bias_epochs_s), g_sensitivity_note=note)
         return with_gravity_check(result, _used_gravity_g(result, stats))
     raise MethodInputError(f"unknown method {method!r}; known: {', '.join(METHOD_NAMES)}")
+
+
+CROSS_AXIS_KEY = "gyro_cross_axis_max"
+"""sensors key: the gyro's cross-axis sensitivity limit as a fraction (data sheet, e.g. the ICM-42688-P's
++-1.25 % is 0.0125; a simulated unit's profile misalignment_max_rad)."""
+
+
+def alignment_floor_sd_deg(sensors: dict | None) -> tuple[float, str]:
+    """The s.d. (deg) of the heading error from the rotation of the gyro's x and y sensing axes about z
+    against the sensor frame, and a note; (0, "") when the recording does not give `gyro_cross_axis_max`.
+    Why: a gyro reads M w, M = I + scale + cross-axis coupling; its skew part about z,
+    (m_xy - m_yx) / 2, turns the measured Earth-rate vector by that angle, which is the heading error
+    itself (measured, docs/estimator.md); rotating the stage about z cannot tell it from the heading and
+    no averaging removes it. With each coupling uniform within +-c (the data sheet's limit), its s.d. is
+    c / sqrt(6) rad."""
+    value = (sensors or {}).get(CROSS_AXIS_KEY)
+    if value is None:
+        return 0.0, ""
+    try:
+        c = float(value)
+    except (TypeError, ValueError):
+        c = float("nan")
+    if not (math.isfinite(c) and 0.0 <= c < 0.5):
+        raise MethodInputError(f"recording.yaml sensors.{CROSS_AXIS_KEY} must be a fraction in [0, 0.5), got {value!r}")
+    sd = math.degrees(c / math.sqrt(6.0))
+    return sd, (f"gyro axis alignment: cross-axis sensitivity +-{100 * c:.3g} % turns the gyro's axes by up to {math.degrees(c):.2f} deg "
+                f"about z (s.d. {sd:.2f} deg per chip), which turning about z cannot see: in the sigma") if c > 0 else ""
 
 
 def check_paper(result: HeadingResult, stats: Sequence[DwellStats], latitude_deg: float) -> HeadingResult:
