@@ -128,6 +128,10 @@ def one_run(profile_label: str, latitude: float, seed: int, schedule_name: str, 
     lap_s = simulate_dwells(sc, 1, sched, profile=profile).lap_s
     laps = max(1, int(cap_h * 3600.0 // lap_s))
     run = simulate_dwells(sc, laps, sched, profile=profile)
+    # The first lap (no tilt move before it) is shorter than the mean: laps from it overshoot the cap (a 1 h
+    # cap gave 1.09 h of carousel-10 before). Keep the laps that fit in the cap at the run's mean lap.
+    laps = max(1, min(laps, int(cap_h * 3600.0 / run.lap_s + 1e-9)))
+    run = run._replace(dwells=[d for d in run.dwells if d.lap < laps])
     sensors = {"gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g, "gyro_cross_axis_max": profile.gyro.misalignment_max_rad}
     err, sig = np.full(laps, np.nan), np.full(laps, np.nan)
     quality, final = "error", (np.nan, np.nan)
