@@ -21,7 +21,9 @@ every lap gives every threshold. Per threshold (hours, moves included):
   reported  median over seeds of the first time the reported sigma is below it, [90 % order-statistic interval]
 and at the cap: RMS, sd(error / sigma), how many `ok` estimates lie beyond 4 sigma. With --limits, the
 ICM-42688-P at 35 deg N on the first schedule again with each term off: white noise only; no flicker (bias
-instability and rate random walk); no temperature coefficient; no g-sensitivity; no coil vibration.
+instability and rate random walk); no temperature coefficient; no g-sensitivity; no coil vibration; the stage
+model's parts; no cross-axis coupling (the gyro's misalignment matrix, whose skew part about z is a heading
+error no carousel sees); `--limits LABEL ...` runs only those rows.
 """
 
 import argparse
@@ -56,6 +58,10 @@ LIMITS = {
     "no coil vibration": {"vibration_noise_dps": 0.0, "stage_vibration": StageVibration()},
     "no stage tones (broadband only)": {"stage_vibration": "broadband only"},
     "no stage broadband (tones only)": {"stage_vibration": "tones only"},
+    "no cross-axis coupling": {"misalignment_max_rad": 0.0},
+    "white noise only, no cross-axis coupling": {"bias_instability_dps": (0.0,) * 3, "rate_random_walk_dps_rts": (0.0,) * 3,
+                                                 "temp_coefficient_dps_per_c": (0.0,) * 3, "g_sensitivity_max_dps_per_g": 0.0,
+                                                 "vibration_noise_dps": 0.0, "misalignment_max_rad": 0.0},
 }
 WHITE05 = {"vibration_noise_dps": 0.05, "stage_vibration": StageVibration(), "signal_chain": None}
 """The old assumption: white 0.05 deg/s per sample whenever a coil is energised, no stage model."""
@@ -198,7 +204,8 @@ def main() -> None:
     ap.add_argument("--profiles", nargs="+", default=["icm42688p"])
     ap.add_argument("--latitudes", nargs="+", type=float, default=[35.0, 60.0])
     ap.add_argument("--schedules", nargs="+", default=["carousel-10"])
-    ap.add_argument("--limits", action="store_true")
+    ap.add_argument("--limits", nargs="*", default=None, metavar="LABEL",
+                    help="also the rows with one term off (all, or only the LIMITS labels given): " + "; ".join(LIMITS))
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--bounds", action="store_true", help="print the bound at the rotation frequency (1 and 2 deg, hours of data) per row and stop")
     args = ap.parse_args()
@@ -227,9 +234,12 @@ def main() -> None:
                 r = evaluate(profile, lat, schedule, args.seeds, args.cap_hours, {})
                 emit(row(r, args.cap_hours))
                 seeds_lines.append(f"{profile} {lat:g} {schedule}: error/sigma at the cap per seed: {r['per_seed']}")
-    if args.limits:
+    if args.limits is not None:
+        unknown = [x for x in args.limits if x not in LIMITS]
+        if unknown:
+            raise SystemExit(f"unknown --limits label(s) {unknown}: {'; '.join(LIMITS)}")
         for label, changes in LIMITS.items():
-            if label == "as simulated":
+            if label == "as simulated" or (args.limits and label not in args.limits):
                 continue
             r = evaluate("icm42688p", 35.0, args.schedules[0], args.seeds, args.cap_hours, changes)
             emit(row(r, args.cap_hours, label))
