@@ -473,8 +473,9 @@ def fit_sums(info0: np.ndarray, vec0: np.ndarray, qq: float, n_obs: int, g_sensi
     noise at the rotation frequency measured as chi^2 / dof of the chunks' demodulated values about the
     fit (chi^2 = qq - 2 theta' vec + theta' info theta), times 1 + 2 sqrt(2 / dof) (two s.d. of that ratio:
     few chunks do not make the sigma small by chance). It may be below 1: the white level s^2 from the
-    chunks' own residuals includes noise far from the rotation frequency (the stepper's steps through
-    the cross-axis coupling, on the simulator 0.35-0.8x at 10 rpm), which does not reach the heading."""
+    chunks' own residuals includes noise far from the rotation frequency (the stage's vibration; before the
+    z-gyro regressor also the stepper's steps through the cross-axis coupling, 0.35-0.8x at 10 rpm on the
+    simulator), which does not reach the heading."""
     size = info0.shape[0]
     chips = (size - 2) // 6
     prior = np.zeros(size)

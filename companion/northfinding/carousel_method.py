@@ -124,7 +124,7 @@ def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float
         f"carousel: {len(obs) // 2} chunks of {sum(d.carousel.turns for d in used_legs):.1f} turns in {len(used_legs)} legs; "
         f"white noise measured gx {math.sqrt(wv[(0, 0)]):.3g}, gy {math.sqrt(wv[(0, 1)]):.3g} deg/s per sample"
         f" (density {math.sqrt(wv[(0, 0)] * dt):.3g}, {math.sqrt(wv[(0, 1)] * dt):.3g} deg/s/sqrt(Hz) at {1.0 / dt:.4g} Hz, ARW convention;"
-        f" it holds the table's steps through the cross-axis coupling and the stage's vibration, mostly far from the rotation frequency)"
+        f" it holds the stage's vibration, mostly far from the rotation frequency; the table rate through the cross-axis coupling is regressed out on gz)"
         + (f" (chip 0 of {n_chips} fused; their residuals correlate {rho:+.2f}, sigma x {math.sqrt(shared):.2f} for what they share)"
            if n_chips > 1 else "") + "; "
         f"noise at the rotation frequency {math.sqrt(fit.noise_factor):.2f}x white (chi-square {fit.chi2:.0f} for {fit.dof};"

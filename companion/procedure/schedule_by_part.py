@@ -2,15 +2,15 @@
 benchmark found best for the configured gyro part (docs/estimator.md "The default schedule follows the
 part", from docs/benchmarks.md "Which gyro, which schedule?" on the same seeds).
 
-- carousel for the ICM-42688-P, the ADIS16470 and the tactical-grade profile: every figure of the
-  benchmark's carousel rows (10 and 14 rpm) better than the ordered schedule's on the same seeds, with an
-  honest sigma (ICM-42688-P 2 deg RMS 0.85 h at 10 rpm against 1.40 h ordered; ADIS16470 0.74 against
-  1.73 h; tactical-mems 1 deg 0.12 against 1.11 h);
+- carousel for the ICM-42688-P, the ADIS16470 and the tactical-grade profile: at the default's 8 rpm
+  (2026-12-24 run) ICM-42688-P 1 deg RMS 0.34 h, RMS 0.94 deg at 1 h, against the ordered schedule's
+  5.58 h; ADIS16470 2 / 1 deg RMS 0.96 / 1.51 h against 1.73 / 3.85 h; tactical-mems 1 deg 0.39 h
+  against 1.11 h; each with an honest sigma (sd(error/sigma) 0.63-0.83, no ok beyond 4 sigma);
 - ordered for the MPU-9250: its ordered schedule reaches 2 deg RMS at 1.21 h, the carousel not in 2 h.
 
-The benchmark's best rate, 14 rpm, is above the 28BYJ-48's pull-in (8.8 rpm: the fastest it starts without
-a ramp, procedure/carousel.py), and the carousel starts each leg without a ramp: so the default carousel
-keeps `procedure.carousel`'s own default rate (8 rpm), which the stepper holds. Explicit config wins.
+10 and 14 rpm end within the 8-seed scatter of 8 rpm and are above the 28BYJ-48's pull-in (8.8 rpm: the
+fastest it starts without a ramp, procedure/carousel.py), and the carousel starts each leg without a ramp:
+so the default carousel keeps `procedure.carousel`'s own default rate (8 rpm). Explicit config wins.
 """
 
 SCHEDULE_BY_PART: dict[str, str] = {
