@@ -21,7 +21,9 @@ every lap gives every threshold. Per threshold (hours, moves included):
   reported  median over seeds of the first time the reported sigma is below it, [90 % order-statistic interval]
 and at the cap: RMS, sd(error / sigma), how many `ok` estimates lie beyond 4 sigma. With --limits, the
 ICM-42688-P at 35 deg N on the first schedule again with each term off: white noise only; no flicker (bias
-instability and rate random walk); no temperature coefficient; no g-sensitivity; no coil vibration.
+instability and rate random walk); no temperature coefficient; no g-sensitivity; no coil vibration; the stage
+model's parts; no cross-axis coupling (the gyro's misalignment matrix, whose skew part about z is a heading
+error no carousel sees); `--limits LABEL ...` runs only those rows.
 """
 
 import argparse
@@ -56,6 +58,10 @@ LIMITS = {
     "no coil vibration": {"vibration_noise_dps": 0.0, "stage_vibration": StageVibration()},
     "no stage tones (broadband only)": {"stage_vibration": "broadband only"},
     "no stage broadband (tones only)": {"stage_vibration": "tones only"},
+    "no cross-axis coupling": {"misalignment_max_rad": 0.0},
+    "white noise only, no cross-axis coupling": {"bias_instability_dps": (0.0,) * 3, "rate_random_walk_dps_rts": (0.0,) * 3,
+                                                 "temp_coefficient_dps_per_c": (0.0,) * 3, "g_sensitivity_max_dps_per_g": 0.0,
+                                                 "vibration_noise_dps": 0.0, "misalignment_max_rad": 0.0},
 }
 WHITE05 = {"vibration_noise_dps": 0.05, "stage_vibration": StageVibration(), "signal_chain": None}
 """The old assumption: white 0.05 deg/s per sample whenever a coil is energised, no stage model."""
@@ -128,7 +134,11 @@ def one_run(profile_label: str, latitude: float, seed: int, schedule_name: str, 
     lap_s = simulate_dwells(sc, 1, sched, profile=profile).lap_s
     laps = max(1, int(cap_h * 3600.0 // lap_s))
     run = simulate_dwells(sc, laps, sched, profile=profile)
-    sensors = {"gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g}
+    # The first lap (no tilt move before it) is shorter than the mean: laps from it overshoot the cap (a 1 h
+    # cap gave 1.09 h of carousel-10 before). Keep the laps that fit in the cap at the run's mean lap.
+    laps = max(1, min(laps, int(cap_h * 3600.0 / run.lap_s + 1e-9)))
+    run = run._replace(dwells=[d for d in run.dwells if d.lap < laps])
+    sensors = {"gyro_g_sensitivity_dps_per_g": profile.gyro.g_sensitivity_sd_dps_per_g, "gyro_cross_axis_max": profile.gyro.misalignment_max_rad}
     err, sig = np.full(laps, np.nan), np.full(laps, np.nan)
     quality, final = "error", (np.nan, np.nan)
     try:
@@ -194,7 +204,8 @@ def main() -> None:
     ap.add_argument("--profiles", nargs="+", default=["icm42688p"])
     ap.add_argument("--latitudes", nargs="+", type=float, default=[35.0, 60.0])
     ap.add_argument("--schedules", nargs="+", default=["carousel-10"])
-    ap.add_argument("--limits", action="store_true")
+    ap.add_argument("--limits", nargs="*", default=None, metavar="LABEL",
+                    help="also the rows with one term off (all, or only the LIMITS labels given): " + "; ".join(LIMITS))
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--bounds", action="store_true", help="print the bound at the rotation frequency (1 and 2 deg, hours of data) per row and stop")
     args = ap.parse_args()
@@ -223,9 +234,12 @@ def main() -> None:
                 r = evaluate(profile, lat, schedule, args.seeds, args.cap_hours, {})
                 emit(row(r, args.cap_hours))
                 seeds_lines.append(f"{profile} {lat:g} {schedule}: error/sigma at the cap per seed: {r['per_seed']}")
-    if args.limits:
+    if args.limits is not None:
+        unknown = [x for x in args.limits if x not in LIMITS]
+        if unknown:
+            raise SystemExit(f"unknown --limits label(s) {unknown}: {'; '.join(LIMITS)}")
         for label, changes in LIMITS.items():
-            if label == "as simulated":
+            if label == "as simulated" or (args.limits and label not in args.limits):
                 continue
             r = evaluate("icm42688p", 35.0, args.schedules[0], args.seeds, args.cap_hours, changes)
             emit(row(r, args.cap_hours, label))
