@@ -47,6 +47,14 @@ from companion.northfinding.model_check import (
 METHOD_NAME = "kalman"
 DISTURBED_FACTOR = 3.0
 MIN_CHUNKS_PER_DIRECTION = 4
+TABLE_YAW_TOLERANCE_DEG = 0.1
+"""How far one lap's or one direction's yaw reference may sit from the others' by the table's geometry, which
+the model does not carry and which cancels in the joint estimate: the rotor's lag behind its step count
+(about 0.044 deg, opposite in the two directions) and the stage's tilt kinematics (a lap tilted 2.8 deg by
+a roll stage on a base pitched 1.5 deg turns the sensor's azimuth by about 0.07 deg; the cycle of tilts is
+symmetric). The lap-consistency and direction tests add it to each part's heading variance, so a noise-free
+gyro is not degraded for what the back-and-forth, tilt-cycled schedule cancels; on a real gyro (a lap's
+sigma of degrees) it changes nothing. Measured on the simulator (issue 24, noise-free runs)."""
 
 
 def estimate_carousel(stats, latitude_deg: float, g_sensitivity_dps_per_g: float, g_sensitivity_note: str = "",
@@ -176,15 +184,24 @@ def _chips_left_out_notes(legs) -> tuple[str, ...]:
                  for chip, v in sorted(by_chip.items()))
 
 
+def _table_yaw_cov(uv: np.ndarray) -> np.ndarray:
+    """The (u, v) covariance of a heading error of TABLE_YAW_TOLERANCE_DEG: along the tangent of the circle
+    through (u, v), of length |(u, v)| x the angle."""
+    tangent = np.array([-float(uv[1]), float(uv[0])])
+    return np.outer(tangent, tangent) * math.radians(TABLE_YAW_TOLERANCE_DEG) ** 2
+
+
 def _lap_consistency(fit, lap_fits) -> InnovationTest | None:
     """Each lap's (u, v) against the joint fit's, the heterogeneity statistic sum of d' C_lap^-1 d (the joint
-    fit is the laps' information-weighted mean up to the shared priors): chi-square with 2 (laps - 1)."""
+    fit is the laps' information-weighted mean up to the shared priors), each lap's C with the table's yaw
+    tolerance (TABLE_YAW_TOLERANCE_DEG): chi-square with 2 (laps - 1)."""
     if len(lap_fits) < 2:
         return None
     chi2 = 0.0
+    table = _table_yaw_cov(fit.theta[:2])
     for lf in lap_fits:
         d = lf.theta[:2] - fit.theta[:2]
-        chi2 += float(d @ np.linalg.solve(lf.cov[:2, :2], d))
+        chi2 += float(d @ np.linalg.solve(lf.cov[:2, :2] + table, d))
     return InnovationTest(chi2, 2 * (len(lap_fits) - 1), "lap-consistency")
 
 
@@ -197,7 +214,7 @@ def _direction_split(obs, g_sd: float, wv) -> tuple[float, str, str]:
                          if obs else "")
     a, b = fit_chunks(cw, g_sd, wv), fit_chunks(ccw, g_sd, wv)
     d = a.theta[:2] - b.theta[:2]
-    c = a.cov[:2, :2] + b.cov[:2, :2]
+    c = a.cov[:2, :2] + b.cov[:2, :2] + 2.0 * _table_yaw_cov(0.5 * (a.theta[:2] + b.theta[:2]))
     chi2 = float(d @ np.linalg.solve(c, d))
     p = chi2_sf(chi2, 2)
     split_deg = abs(wrap_180(a.heading_deg - b.heading_deg))
