@@ -24,6 +24,10 @@ class GyroFigures:
     bias_instability_dps: float
     g_sensitivity_dps_per_g: float
     sources: tuple[str, ...]
+    cross_axis_max: float = 0.0
+    """The data sheet's cross-axis sensitivity (or axis-to-axis misalignment) limit as a fraction: the
+    carousel's sigma carries the rotation of the gyro's axes about z it allows (northfinding/methods.py
+    alignment_floor_sd_deg)."""
 
     def as_metadata(self) -> dict:
         """What a recording's `sensors` block states of the part's data-sheet figures."""
@@ -31,6 +35,7 @@ class GyroFigures:
             "white_noise_dps_rthz": self.white_noise_dps_rthz,
             "bias_instability_dps": self.bias_instability_dps,
             "g_sensitivity_dps_per_g": self.g_sensitivity_dps_per_g,
+            "cross_axis_max": self.cross_axis_max,
             "sources": list(self.sources),
         }
 
@@ -39,19 +44,25 @@ MPU9250 = GyroFigures(
     "mpu9250", "MPU-9250", 7.07e-3, 2.22e-3, 0.1,
     ("TDK PS-MPU-9250A-01 rev 1.1 Table 1: rate noise spectral density 0.01 deg/s/sqrt(Hz) (one-sided: ARW 0.01 / sqrt(2) = 7.07e-3), "
      "linear acceleration sensitivity 0.1 deg/s/g",
-     "bias instability: not in the data sheet; Hayashi & Terada 2026 Appendix A.2's measured floor 2.22e-3 deg/s (8 deg/h)"),
+     "bias instability: not in the data sheet; Hayashi & Terada 2026 Appendix A.2's measured floor 2.22e-3 deg/s (8 deg/h)",
+     "cross-axis sensitivity +-2 % (Table 1)"),
+    cross_axis_max=0.02,
 )
 ICM42688P = GyroFigures(
     "icm42688p", "ICM-42688-P", 1.98e-3, 1.39e-3, 0.05,
     ("TDK DS-000347 (ICM-42688-P data sheet) rev 1.x Table 1: gyroscope rate noise spectral density 0.0028 deg/s/sqrt(Hz) "
      "(one-sided: ARW 0.0028 / sqrt(2) = 1.98e-3)",
      "bias instability: not in the data sheet; our assumption 5 deg/h (1.39e-3 deg/s) for a consumer MEMS gyro of this class",
-     "g-sensitivity: not in the data sheet; our assumption 0.05 deg/s/g (half the MPU-9250's data-sheet figure)"),
+     "g-sensitivity: not in the data sheet; our assumption 0.05 deg/s/g (half the MPU-9250's data-sheet figure)",
+     "cross-axis sensitivity +-1.25 % (Table 1)"),
+    cross_axis_max=0.0125,
 )
 ADIS16470 = GyroFigures(
     "adis16470", "ADIS16470", 0.34 / 60.0, 8.0 / 3600.0, 0.009,
     ("Analog Devices ADIS16470 data sheet Rev. C, Table 1: angle random walk 0.34 deg/sqrt(h) (5.67e-3 deg/s/sqrt(Hz)), "
-     "in-run bias stability 8 deg/h (2.22e-3 deg/s), linear acceleration effect on bias 0.009 deg/s/g",),
+     "in-run bias stability 8 deg/h (2.22e-3 deg/s), linear acceleration effect on bias 0.009 deg/s/g",
+     "axis-to-axis misalignment +-0.05 deg (8.7e-4 rad)"),
+    cross_axis_max=8.7e-4,
 )
 PARTS = {f.part: f for f in (MPU9250, ICM42688P, ADIS16470)}
 PART_NAMES = tuple(PARTS)

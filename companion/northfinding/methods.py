@@ -8,7 +8,7 @@ from companion.domain.enums import Method
 from companion.domain.exceptions import MethodInputError
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.heading_result import HeadingResult
-from companion.domain.gyro_datasheets import g_sensitivity_from_sensors
+from companion.domain.gyro_datasheets import PART_KEY, figures_for, g_sensitivity_from_sensors
 from companion.northfinding.kalman_method import estimate_kalman
 from companion.northfinding.carousel_method import estimate_carousel
 from companion.northfinding.dwell_stats import DwellStats, require_stats
@@ -83,9 +83,19 @@ def alignment_floor_sd_deg(sensors: dict | None) -> tuple[float, str]:
     itself (measured, docs/estimator.md); rotating the stage about z cannot tell it from the heading and
     no averaging removes it. With each coupling uniform within +-c (the data sheet's limit), its s.d. is
     c / sqrt(6) rad."""
-    value = (sensors or {}).get(CROSS_AXIS_KEY)
+    sensors = sensors or {}
+    value = sensors.get(CROSS_AXIS_KEY)
+    source = ""
     if value is None:
-        return 0.0, ""
+        part = sensors.get(PART_KEY)
+        name = part.get("part") if isinstance(part, dict) else part
+        try:
+            f = figures_for(str(name)) if name is not None else None
+        except KeyError:
+            f = None
+        if f is None:
+            return 0.0, ""
+        value, source = f.cross_axis_max, f" ({f.display_name} data sheet; the recording does not give sensors.{CROSS_AXIS_KEY})"
     try:
         c = float(value)
     except (TypeError, ValueError):
@@ -94,7 +104,7 @@ def alignment_floor_sd_deg(sensors: dict | None) -> tuple[float, str]:
         raise MethodInputError(f"recording.yaml sensors.{CROSS_AXIS_KEY} must be a fraction in [0, 0.5), got {value!r}")
     sd = math.degrees(c / math.sqrt(6.0))
     return sd, (f"gyro axis alignment: cross-axis sensitivity +-{100 * c:.3g} % turns the gyro's axes by up to {math.degrees(c):.2f} deg "
-                f"about z (s.d. {sd:.2f} deg per chip), which turning about z cannot see: in the sigma") if c > 0 else ""
+                f"about z (s.d. {sd:.2f} deg per chip), which turning about z cannot see: in the sigma{source}") if c > 0 else ""
 
 
 def check_paper(result: HeadingResult, stats: Sequence[DwellStats], latitude_deg: float) -> HeadingResult:

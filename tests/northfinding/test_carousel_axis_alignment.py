@@ -71,3 +71,15 @@ def test_the_alignment_floor_from_the_sensors_block():
     with pytest.raises(MethodInputError, match="gyro_cross_axis_max"):
         alignment_floor_sd_deg({"gyro_cross_axis_max": "x"})
     assert np.isfinite(sd)
+
+
+def test_the_alignment_floor_falls_back_to_the_named_parts_data_sheet():
+    """A rig's recording names its gyro part (hardware/settings.py sensors_metadata) but may not give the
+    figure: the part's data-sheet cross-axis limit then sets the floor, and the note says so."""
+    sd, note = alignment_floor_sd_deg({"gyro": "ICM-42688-P"})
+    assert sd == pytest.approx(math.degrees(0.0125 / math.sqrt(6.0)))
+    assert "ICM-42688-P data sheet" in note
+    assert alignment_floor_sd_deg({"gyro": "MPU-9250"})[0] == pytest.approx(math.degrees(0.02 / math.sqrt(6.0)))
+    assert alignment_floor_sd_deg({"gyro": "ADIS16470"})[0] == pytest.approx(math.degrees(8.7e-4 / math.sqrt(6.0)))
+    assert alignment_floor_sd_deg({"gyro": "ICM-42688-P", "gyro_cross_axis_max": 0.0})[0] == 0.0  # a measured unit's figure wins
+    assert alignment_floor_sd_deg({"gyro": "some-other-part"}) == (0.0, "")
