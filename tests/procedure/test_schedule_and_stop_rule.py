@@ -79,7 +79,8 @@ def test_a_summary_collector_keeps_no_samples_and_estimates_as_the_samples_do(me
     b = estimate_heading(method, summaries.dwells, 35.26, accel, sensors={"gyro": "MPU-9250"})
     if method == "kalman":
         assert a.to_dict() == b.to_dict()
-    else:  # the paper's RKF runs vectorised over many dwells, one at a time here: the same to rounding
-        assert b.heading_deg == pytest.approx(a.heading_deg, rel=1e-9) and b.sigma_deg == pytest.approx(a.sigma_deg, rel=1e-9)
+    else:  # the paper's RKF runs vectorised over many dwells, one at a time here: the same to rounding (which
+        # differs with the CPU's SIMD paths: 1.2e-9 relative on one machine, 0 on another)
+        assert b.heading_deg == pytest.approx(a.heading_deg, rel=1e-7) and b.sigma_deg == pytest.approx(a.sigma_deg, rel=1e-7)
         assert [p.missing_reason for p in b.positions] == [p.missing_reason for p in a.positions]
         np.testing.assert_allclose([p.value_dps for p in b.positions], [p.value_dps for p in a.positions], rtol=1e-9)
