@@ -23,7 +23,12 @@ UpdateExtVisionSample, EKF/aid_sources/external_vision/ev_yaw_control.cpp), as `
   outside the gate is rejected;
 - EV fusion starts only from a sample less than 200 ms after the previous one and stops after 400 ms
   without one (EV_MAX_INTERVAL, ev_control.cpp): after such a gap a new heading, new reset_counter or
-  not, can get in only through the gate against the yaw EKF2 holds.
+  not, can get in only through the gate against the yaw EKF2 holds;
+- on the ground (our static vehicle) a sample outside the gate is not simply rejected: at most once a
+  second it is fused with its innovation clipped to the gate (yaw_fusion.cpp fuseYaw, "we allow to use
+  it when on the ground"), which also starts EV yaw fusion: a far heading creeps in (about 0.5 deg/s on
+  SITL), and once EV yaw fuses again a new reset_counter snaps it (SITL: after a 1 s gap a new counter
+  alone did nothing in 12 s; the counter changed again 1 s later snapped in 1.22 s: px4_probe.py realign).
 Measured on PX4 SITL (tests/sitl/PX4.md): the REAL32 set refused ("param types mismatch"), 620
 answered UNSUPPORTED, a NaN-position ODOMETRY left the yaw at the compass's, a finite one with the
 compass on moved the yaw 30 deg in about 8 s (fusion, no snap), with EKF2_MAG_TYPE 5 the first sample
@@ -31,16 +36,27 @@ snapped; a new reset_counter in a continuous stream snapped 90 deg within 1 s; a
 same counter was not reset within 8 s (EKF2's timed reset, EKF2_NOAID_TOUT, is therefore not modelled).
 The fusion itself is a scalar Kalman update of the yaw (a model, not EKF2's 24-state algebra).
 
+Forwarding (mavlink_main.cpp forward_message, pass_message): what the companion sends goes on to the
+ground station's link through that link's buffer of 2 * sizeof(mavlink_message_t) + 1 bytes (a 4-byte
+length before each message of 12 bytes plus its payload), emptied one message per pass of the link's
+loop; a message that does not fit is dropped. `ForwardBuffer`, on when forward_pass_s is given (the
+datagrams' kernel arrival times, so it needs a wall-time sender; off, everything is forwarded).
+Measured on SITL (px4_probe.py forward): bursts of 20 NAMED_VALUE_FLOATs lost 6 of 60 alone and 30
+of 60 beside a 10 Hz ODOMETRY, none with 1 ms or more between messages.
+
 It sends HEARTBEAT (MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4: the SIH quadrotor of the SITL runs),
-ATTITUDE (EKF2's yaw; roll and pitch rates with PX4 SIH's gyro noise on the ground, ATTITUDE_RATE_NOISE_DPS,
-so the service's default stillness limit of 0.5 deg/s sees motion in a quarter of them, as on SITL),
-HIL_STATE_QUATERNION (SIH's ground truth) and LOCAL_POSITION_NED; no RAW_IMU (PX4's onboard link sends
-HIGHRES_IMU).
+ATTITUDE at 100 Hz (EKF2's yaw; roll and pitch rates with PX4 SIH's gyro noise on the ground,
+ATTITUDE_RATE_NOISE_DPS: single samples over 0.5 deg/s in a quarter of them, over 1 deg/s in about one
+in a hundred, as on SITL), HIGHRES_IMU at 50 Hz (the raw gyro: the same noise and the vehicle's turn on
+z), HIL_STATE_QUATERNION (SIH's ground truth) and LOCAL_POSITION_NED; no RAW_IMU.
 """
 
+import collections
 import math
 import random
+import socket
 import struct
+import time
 from dataclasses import dataclass
 
 from companion.mavlink.enums import (
@@ -64,8 +80,47 @@ MAG_TYPE_NONE = 5
 HDG_GATE_SD = 2.6
 EV_START_INTERVAL_S = 0.2          # EV_MAX_INTERVAL: a sample starts EV fusion only this soon after the previous one
 EV_STOP_S = 0.4                    # 2 * EV_MAX_INTERVAL without a sample stops it
-ATTITUDE_RATE_NOISE_DPS = 0.33     # PX4 SIH on the ground: max(|roll rate|, |pitch rate|) median 0.35 deg/s (PX4.md)
+ATTITUDE_RATE_NOISE_DPS = 0.33     # PX4 SIH on the ground: max(|roll rate|, |pitch rate|) median 0.34 deg/s (px4_probe.py link)
+HIGHRES_GYRO_NOISE_DPS = 0.37      # SIH's HIGHRES_IMU gyro: max of the three axes median 0.51 deg/s, its 0.2 s mean 0.17 (white)
+ATTITUDE_HZ = 100.0
+HIGHRES_IMU_HZ = 50.0
 GYRO_NOISE_RAD_S = 0.015            # EKF2_GYR_NOISE: the yaw variance grows by its square per second
+GROUND_FORCED_FUSION_S = 1.0       # fuseYaw on the ground: a gated-out sample is fused clipped, if none fused for 1 s
+
+MAVLINK_MESSAGE_T_BYTES = 291          # sizeof(mavlink_message_t): 12 header, 264 payload64, 2 ck, 13 signature
+FORWARD_BUFFER_BYTES = 2 * MAVLINK_MESSAGE_T_BYTES + 1
+FORWARD_PASS_RADIO_S = 0.01            # MAVLINK_MAX_INTERVAL: the slowest pass of a PX4 link's loop (a radio's data rate)
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)     # Linux: kernel receive time of each datagram
+
+
+class ForwardBuffer:
+    """One PX4 link's `_message_buffer` (VariableLengthRingbuffer): messages in, one out per pass."""
+
+    def __init__(self, pass_s: float, capacity_bytes: int = FORWARD_BUFFER_BYTES):
+        self.pass_s = pass_s
+        self.free_bytes = capacity_bytes - 1              # the ring's empty-element marker
+        self._held: collections.deque[int] = collections.deque()
+        self._pass_index: int | None = None
+        self.passed = 0
+        self.dropped = 0
+
+    def offer(self, arrival_s: float, mavlink_bytes: int) -> bool:
+        """A message of mavlink_bytes (its packet: 10 header + payload + 2 checksum) arriving at arrival_s
+        (wall); whether it fits (it is then passed on, in order)."""
+        index = int(arrival_s // self.pass_s)
+        if self._pass_index is not None:
+            for _ in range(min(len(self._held), max(0, index - self._pass_index))):
+                self.free_bytes += self._held.popleft()
+        self._pass_index = index if self._pass_index is None else max(index, self._pass_index)
+        size = 4 + mavlink_bytes                          # the ring's length word + 12 + payload
+        if size > self.free_bytes:
+            self.dropped += 1
+            return False
+        self.free_bytes -= size
+        self._held.append(size)
+        self.passed += 1
+        return True
+
 
 PX4_FACTORY_PARAMS: dict[str, tuple[int, float]] = {
     "EKF2_EV_CTRL": (MAV_PARAM_TYPE_INT32, 0), "EKF2_EV_NOISE_MD": (MAV_PARAM_TYPE_INT32, 0),
@@ -100,6 +155,7 @@ class Ekf2EvYaw:
     resets: int = 0
     fused: int = 0
     rejected: int = 0
+    forced: int = 0                          # gated-out samples fused clipped to the gate (on the ground)
     refused_frame: int = 0                   # samples refused as not NED on a GPS vehicle with its yaw aligned
 
     def predict(self, now: float, dt_s: float) -> None:
@@ -119,9 +175,13 @@ class Ekf2EvYaw:
 
     def _fuse(self, yaw_deg: float, var_rad2: float, now: float) -> bool:
         innov = math.radians(wrap_180(yaw_deg - self.yaw_deg))
-        if innov ** 2 > HDG_GATE_SD ** 2 * (self.var_rad2 + var_rad2):
+        gate = HDG_GATE_SD * math.sqrt(self.var_rad2 + var_rad2)
+        if abs(innov) > gate:
             self.rejected += 1
-            return False
+            if self.last_fuse_s is not None and now - self.last_fuse_s <= GROUND_FORCED_FUSION_S:
+                return False
+            innov = math.copysign(gate, innov)            # on the ground: fused, clipped to the gate
+            self.forced += 1
         k = self.var_rad2 / (self.var_rad2 + var_rad2)
         self.yaw_deg = wrap_360(self.yaw_deg + math.degrees(k * innov))
         self.var_rad2 *= 1.0 - k
@@ -157,7 +217,9 @@ class SimPx4Autopilot(SimAutopilot):
     (MAV_PARAM_TYPE, value); default PX4_CONFIGURED_PARAMS."""
 
     def __init__(self, clock, companion_url, truth, mount_yaw_offset_deg=0.0, sysid=1, params=None, signing_key=None,
-                 origin_latitude_deg=None, events=(), gcs_url="udpin:127.0.0.1:0", gps: bool = True):
+                 origin_latitude_deg=None, events=(), gcs_url="udpin:127.0.0.1:0", gps: bool = True, forward_pass_s: float | None = None):
+        """forward_pass_s: model PX4's forwarding buffer to the ground station (ForwardBuffer) with this pass
+        period (FORWARD_PASS_RADIO_S: a radio link's); None: forward everything."""
         # the base's ArduPilot parameters at factory values: a VISION_POSITION_ESTIMATE reaches no EKF here
         super().__init__(clock, companion_url, truth, mount_yaw_offset_deg, sysid, dict(DEFAULT_PARAMS), signing_key, origin_latitude_deg,
                          events, gcs_url)
@@ -167,6 +229,39 @@ class SimPx4Autopilot(SimAutopilot):
         self.ekf2 = Ekf2EvYaw()
         self.refused_param_sets: list[str] = []
         self._rate_noise = random.Random(sysid)
+        self.forward_buffer: ForwardBuffer | None = None
+        if forward_pass_s is not None:
+            self.forward_buffer = ForwardBuffer(forward_pass_s)
+            self.companion.port.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+        self._arrival_s = 0.0
+
+    def _receive(self, conn) -> list:                    # type: ignore[override]  # the base's is static
+        if self.forward_buffer is None or conn is not self.companion:
+            return SimAutopilot._receive(conn)
+        out = []
+        while True:
+            try:
+                data, ancillary, _, _ = conn.port.recvmsg(65535, 64)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                break
+            arrival = time.time()
+            for level, kind, value in ancillary:
+                if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(value) >= 16:
+                    sec, nsec = struct.unpack("qq", value[:16])
+                    arrival = sec + nsec * 1e-9
+            for m in conn.mav.parse_buffer(data) or []:
+                if m.get_type() != "BAD_DATA":
+                    m._nf_arrival_s = arrival
+                    out.append(m)
+        return out
+
+    def _forward(self, msg, to) -> None:
+        if to is self.gcs and self.forward_buffer is not None and msg.get_msgId() in self.known_ids:
+            if not self.forward_buffer.offer(getattr(msg, "_nf_arrival_s", time.time()), len(msg.get_msgbuf())):
+                return
+        super()._forward(msg, to)
 
     def _value(self, name: str) -> float:
         return float(self.px4_params[name][1])
@@ -191,12 +286,21 @@ class SimPx4Autopilot(SimAutopilot):
             n["hb"] = now + 1.0
             self._send_all(self.mav.heartbeat_encode(MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4, MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0, 0,
                                                      MAV_STATE_ACTIVE if self.armed else MAV_STATE_STANDBY))
-        if now >= n["att"]:
-            n["att"] = now + 0.25
-            yaw = math.radians(self.ekf2.yaw_deg) if self.ekf2.yaw_align or self.ekf2.ev_yaw else 0.0
+        if now - n["att"] > 1.0:                          # a long step of the clock: the last second's samples only
+            n["att"] = n["imu"] = now - 1.0
+        yaw = math.radians(self.ekf2.yaw_deg) if self.ekf2.yaw_align or self.ekf2.ev_yaw else 0.0
+        while now >= n["att"]:                            # 100 Hz, as PX4's onboard link (px4_probe.py link: 97.8 Hz)
+            t_ms = int((n["att"] - self.boot_s) * 1000)
+            n["att"] += 1.0 / ATTITUDE_HZ
             roll_rate, pitch_rate = (math.radians(self._rate_noise.gauss(0.0, ATTITUDE_RATE_NOISE_DPS)) for _ in range(2))
-            self._send_all(self.mav.attitude_encode(boot_ms, 0.0, 0.0, math.atan2(math.sin(yaw), math.cos(yaw)), roll_rate, pitch_rate,
+            self._send_all(self.mav.attitude_encode(t_ms, 0.0, 0.0, math.atan2(math.sin(yaw), math.cos(yaw)), roll_rate, pitch_rate,
                                                     math.radians(rate_dps)))
+        while now >= n["imu"]:                            # 50 Hz HIGHRES_IMU: the raw gyro, the vehicle's turn on z
+            t_us = int((n["imu"] - self.boot_s) * 1e6)
+            n["imu"] += 1.0 / HIGHRES_IMU_HZ
+            gx, gy, gz = (math.radians(self._rate_noise.gauss(0.0, HIGHRES_GYRO_NOISE_DPS)) for _ in range(3))
+            self._send_all(self.mav.highres_imu_encode(t_us, 0.0, 0.0, -9.81, gx, gy, gz + math.radians(rate_dps), 0.2, 0.0, 0.4, 1013.0, 0.0,
+                                                       0.0, 20.0, 0b111111, 0))
         if now >= n["sim"]:
             n["sim"] = now + 0.25
             half = 0.5 * math.radians(self.true_yaw_deg)
@@ -209,6 +313,7 @@ class SimPx4Autopilot(SimAutopilot):
     def _from_companion(self, msg, now: float) -> None:
         if msg.get_type() == "ODOMETRY":
             self._on_odometry(msg, now)
+            self._forward(msg, self.gcs)                  # PX4 forwards it too (it has no target)
             return
         super()._from_companion(msg, now)
 

@@ -14,6 +14,12 @@ sets it) the service switches to source set 2, waits `SOURCE_SWITCH_HOLD_S` so t
 set 2, then back to set 1: the next sample snaps. Otherwise EKF3 slews to a changed yaw at about
 3.5 deg/s with overshoot (measured on SITL).
 
+Re-alignment on PX4: EKF2 resets its yaw to a sample with a new reset_counter while its EV yaw fusion
+runs; a new heading goes with a new counter, and the counter changes once more
+`autopilot.yaw_reset_again_s` later (autopilots.py YAW_RESET_AGAIN_S), which resets EKF2 to it also
+when the stream had stopped (a dropped heading) and EKF2 had to start EV fusion again first. Between
+the two the stream runs: the heading held during a run goes on at its carried value and sigma.
+
 Acceptance: ATTITUDE.yaw within confirm_tolerance_deg of ours within confirm_timeout_s; afterwards the
 difference is watched and reported (NAMED_VALUE_FLOAT NF_EKF_ERR).
 """
@@ -61,6 +67,7 @@ class Injector:
         self.lost_reason = ""
         self._next_inject_s = 0.0
         self._switch_back_at_s: float | None = None
+        self._reset_again_at_s: float | None = None
 
     @property
     def mav(self):
@@ -83,6 +90,8 @@ class Injector:
         self.confirm = _Confirm(now)
         if replacing and self.autopilot.snaps_yaw_by_source_switch:
             self._start_yaw_reset(now)
+        again = self.autopilot.yaw_reset_again_s
+        self._reset_again_at_s = None if again is None else now + again
 
     def carry(self, block) -> None:
         """A block of the turntable's IMU samples while the stages are held level at home."""
@@ -127,6 +136,9 @@ class Injector:
             self._switch_back_at_s = None
             self._source_set(1)
             self.say(MAV_SEVERITY_INFO, "NF: EKF source set 1 again: yaw snaps to ours")
+        if self._reset_again_at_s is not None and now >= self._reset_again_at_s:
+            self._reset_again_at_s = None
+            self.reset_counter += 1
         if inject:
             self._inject(now)
         self._confirm(now)

@@ -166,6 +166,10 @@ class NorthFinderService:
         self.current_run: AlignmentRun | None = None
         self._last_end_s = 0.0
         self.autopilot_strategy = autopilot_for(settings.autopilot)
+        if self.autopilot_strategy.send_spacing_s > 0.0 and settings.link != "sim" and hasattr(link, "set_pacing"):
+            # wall-time pacing for a real autopilot's router (autopilots.py); a simulated link runs in virtual
+            # time, where it would hold messages back by many simulated seconds
+            link.set_pacing(self.autopilot_strategy.send_spacing_s)
         self.param_server = ParamServer(params, settings.params_file, link, self.statustext, lambda: self._status.running,
                                         clock.monotonic_s, bytewise=self.autopilot_strategy.params_bytewise)
         self.injector = Injector(settings, link, self.vehicle, self.statustext, self._confirmed, self.autopilot_strategy)

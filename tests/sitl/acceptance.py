@@ -253,6 +253,10 @@ def main(argv=None) -> int:
         figures["sigterm"] = {"rc": rc, "journals": journals,
                               "texts": [x for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1]]}
         figures["north_finder_status_received"] = {"gcs": gcs.seen.nf_status, "observer": observer.seen.nf_status}
+        log_text = (out / "service.log").read_text(errors="replace")
+        figures["service_pauses"] = {"paused": log_text.count("event paused: "),
+                                     "reasons": sorted({ln.split("event paused: ", 1)[1].strip() for ln in log_text.splitlines()
+                                                        if "event paused: " in ln})}
     finally:
         (out / "figures.json").write_text(json.dumps(figures, indent=1))
         for part in (gcs, observer):

@@ -32,10 +32,12 @@ GCS_STREAM_RATES_HZ = {"POSITION_TARGET_LOCAL_NED": 2, "LOCAL_POSITION_NED": 5, 
 Python router, does not keep up and drops at random, ours among them: measured, of about 40 messages
 of the service's (1/191) 8 reached the ground station through MAVProxy, 36 straight from PX4's port.
 These rates are a telemetry radio's, what a ground station gets on a vehicle."""
-STILL_MAX_RATE_DPS = 2.0
-"""service.stillness.max_rate_dps for PX4 SIH: its ATTITUDE roll and pitch rates on the ground, disarmed,
-are gyro noise of median 0.35 deg/s, 99th percentile 0.93, max 1.20 (2667 samples, PX4.md); at the
-default 0.5 a quarter of the samples read as motion and the service never finds the vehicle still."""
+STILL_MAX_RATE_DPS = 1.0
+"""service.stillness.max_rate_dps for PX4 SIH. Its rates on the ground, disarmed, are gyro noise: single
+samples of ATTITUDE roll/pitch rate median 0.34 deg/s, max 1.24, of HIGHRES_IMU gyro median 0.51, max
+1.85; the service judges a rate by its mean over 0.2 s (vehicle_state.STILL_WINDOW_S), which was at most
+0.51 (ATTITUDE) and 0.52 deg/s (HIGHRES_IMU) in 60 s (tests/sitl/px4_probe.py link, 2026-12-24): the
+shipped 0.5 is at the noise, 1.0 twice above it (and a single sample needs 4 deg/s to count alone)."""
 
 
 def px4_binary() -> Path | None:
