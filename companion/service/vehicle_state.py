@@ -88,8 +88,6 @@ class VehicleState:
         self.param_types: dict[str, int] = {}
         """Each parameter's MAV_PARAM_TYPE as its PARAM_VALUE gave it (params holds the float as sent)."""
         self._rates: dict[str, RateWindow] = {}
-        self.heartbeat_gaps_s: list[float] = []
-        """The autopilot's HEARTBEAT intervals longer than 1.5 s (the latest 100): how well it is heard."""
 
     def _rate_is_motion(self, stream: str, t_s: float, rates_rad_s: tuple[float, ...]) -> bool:
         if not all(math.isfinite(r) for r in rates_rad_s):
@@ -115,9 +113,6 @@ class VehicleState:
             self.armed = bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
             if self.armed or was_armed:
                 self.last_motion_s = now_s
-            if self.last_heartbeat_s is not None and now_s - self.last_heartbeat_s > 1.5:
-                self.heartbeat_gaps_s.append(now_s - self.last_heartbeat_s)
-                del self.heartbeat_gaps_s[:-100]
             self.last_heartbeat_s = now_s
             return
         if self.sysid is None or msg.get_srcSystem() != self.sysid:

@@ -318,3 +318,21 @@ def test_a_turn_of_the_px4_vehicle_is_motion_on_its_raw_gyro_within_the_window()
     assert v.still_for_s(20.0) > 5.0
     v2, _ = _judge(msgs, 1.0)
     assert v2.armed and v2.still_for_s(25.0) == 0.0
+
+
+def test_in_progress_acks_keep_coming_within_qgcs_1p2_s_while_a_run_is_paused(tmp_path):
+    """The vehicle is armed for 12 s mid-run (pause policy): the service pauses ("waiting for the vehicle
+    to be disarmed, still and heard") and still acks the start IN_PROGRESS every 0.5 s (QGC gives up after
+    1.2 s without one)."""
+    b = bundle(tmp_path, service={"autopilot": "px4", "stillness": PX4_STILLNESS, "auto_align": {"enabled": False, "on_disturbance": "pause"}},
+               autopilot={"events": [{"t_s": 15.0, "action": "arm"}, {"t_s": 27.0, "action": "disarm"}]})
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=1))
+        serve_until(b, lambda s: s.alignment_done())
+        assert any("paused: waiting for the vehicle to be disarmed" in e for e in b.events)
+        t = [tt for tt, m in b.ground_station.acks if m.result == mavlink.MAV_RESULT_IN_PROGRESS]
+        end = next(tt for tt, m in b.ground_station.acks if m.result == mavlink.MAV_RESULT_ACCEPTED)
+        assert t[0] < 15.0 and t[-1] > 27.0 and end > 27.0
+        assert max(y - x for x, y in zip(t, t[1:])) <= 1.2
+    finally:
+        b.close()
