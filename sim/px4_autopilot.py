@@ -48,7 +48,10 @@ It sends HEARTBEAT (MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4: the SIH quadrotor of 
 ATTITUDE at 100 Hz (EKF2's yaw; roll and pitch rates with PX4 SIH's gyro noise on the ground,
 ATTITUDE_RATE_NOISE_DPS: single samples over 0.5 deg/s in a quarter of them, over 1 deg/s in about one
 in a hundred, as on SITL), HIGHRES_IMU at 50 Hz (the raw gyro: the same noise and the vehicle's turn on
-z), HIL_STATE_QUATERNION (SIH's ground truth) and LOCAL_POSITION_NED; no RAW_IMU.
+z), HIL_STATE_QUATERNION (SIH's ground truth) and LOCAL_POSITION_NED with EKF2's velocity of the static,
+GPS-aided vehicle: a slow wander (VELOCITY_WANDER_MPS per axis, correlated over VELOCITY_WANDER_TAU_S),
+median about 0.03 m/s, over the shipped stillness limit of 0.05 m/s now and then (SITL, the service's
+tlog: median 0.013-0.032 m/s, p99 0.08, max 0.166); no RAW_IMU.
 """
 
 import collections
@@ -83,6 +86,8 @@ EV_STOP_S = 0.4                    # 2 * EV_MAX_INTERVAL without a sample stops 
 ATTITUDE_RATE_NOISE_DPS = 0.33     # PX4 SIH on the ground: max(|roll rate|, |pitch rate|) median 0.34 deg/s (px4_probe.py link)
 HIGHRES_GYRO_NOISE_DPS = 0.37      # SIH's HIGHRES_IMU gyro: max of the three axes median 0.51 deg/s, its 0.2 s mean 0.17 (white)
 ATTITUDE_HZ = 100.0
+VELOCITY_WANDER_MPS = 0.02         # EKF2's LOCAL_POSITION_NED velocity per axis on the static SIH vehicle (s.d.)
+VELOCITY_WANDER_TAU_S = 2.0        # its correlation time: a 0.2 s mean is no smaller than a sample
 HIGHRES_IMU_HZ = 50.0
 GYRO_NOISE_RAD_S = 0.015            # EKF2_GYR_NOISE: the yaw variance grows by its square per second
 GROUND_FORCED_FUSION_S = 1.0       # fuseYaw on the ground: a gated-out sample is fused clipped, if none fused for 1 s
@@ -229,6 +234,7 @@ class SimPx4Autopilot(SimAutopilot):
         self.ekf2 = Ekf2EvYaw()
         self.refused_param_sets: list[str] = []
         self._rate_noise = random.Random(sysid)
+        self._velocity = [0.0, 0.0, 0.0]
         self.forward_buffer: ForwardBuffer | None = None
         if forward_pass_s is not None:
             self.forward_buffer = ForwardBuffer(forward_pass_s)
@@ -308,7 +314,9 @@ class SimPx4Autopilot(SimAutopilot):
                                                                 0.0, 0.0, math.radians(rate_dps), 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
         if now >= n["pos"]:
             n["pos"] = now + 0.5
-            self._send_all(self.mav.local_position_ned_encode(boot_ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+            a = math.exp(-0.5 / VELOCITY_WANDER_TAU_S)
+            self._velocity = [a * v + math.sqrt(1.0 - a * a) * self._rate_noise.gauss(0.0, VELOCITY_WANDER_MPS) for v in self._velocity]
+            self._send_all(self.mav.local_position_ned_encode(boot_ms, 0.0, 0.0, 0.0, *self._velocity))
 
     def _from_companion(self, msg, now: float) -> None:
         if msg.get_type() == "ODOMETRY":

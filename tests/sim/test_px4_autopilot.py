@@ -112,18 +112,32 @@ def wrap(x):
     return (x + 180.0) % 360.0 - 180.0
 
 
-PX4_STILLNESS = {"max_rate_dps": 1.0}      # twice PX4 SIH's windowed rate noise (tests/sitl/px4_harness.py)
+PX4_STILLNESS = {"max_rate_dps": 1.0, "max_speed_mps": 0.3}   # above PX4 SIH's windowed rate noise and EKF2's velocity wander (px4_harness.py)
 
 
-def test_the_service_reads_the_simulated_px4_as_still_at_the_sitl_limit(tmp_path):
+def test_the_service_reads_the_simulated_px4_as_still_at_the_sitl_limits_and_not_at_the_shipped_speed(tmp_path):
     """The shipped configs wait for 10 s of stillness (auto_align.stationary_s) before they move the stages;
-    sample by sample (before issue 28) PX4's noise needed 2 deg/s, over the window 1 deg/s reads still."""
+    sample by sample (before issue 28) PX4's noise needed 2 deg/s, over the window 1 deg/s reads still; EKF2's
+    velocity of the static vehicle wanders over the shipped 0.05 m/s (the re-alignment on SITL paused on it)."""
     c = bundle(tmp_path, service={"autopilot": "px4", "stillness": PX4_STILLNESS})
     try:
-        serve_until(c, lambda s: False, max_s=20.0)
-        assert c.service.vehicle.still_for_s(c.service.clock.monotonic_s()) > 10.0
+        serve_until(c, lambda s: False, max_s=60.0)
+        assert c.service.vehicle.still_for_s(c.service.clock.monotonic_s()) > 50.0
     finally:
         c.close()
+    (tmp_path / "b").mkdir()
+    d = bundle(tmp_path / "b", service={"autopilot": "px4", "stillness": {"max_rate_dps": 1.0}})
+    longest = {"s": 0.0}
+
+    def watch(s):
+        longest["s"] = max(longest["s"], s.vehicle.still_for_s(s.clock.monotonic_s()))
+        return False
+
+    try:
+        serve_until(d, watch, max_s=60.0)
+        assert longest["s"] < 50.0
+    finally:
+        d.close()
 
 
 def test_the_service_feeds_the_simulated_px4s_ekf2_through_odometry_after_620_is_unsupported(tmp_path):
@@ -288,7 +302,7 @@ def _stillness_stream(events=(), seconds=30.0):
 def _judge(msgs, limit_dps):
     from companion.service.vehicle_state import StillnessLimits, VehicleState
 
-    v = VehicleState(StillnessLimits(max_rate_dps=limit_dps), heartbeat_timeout_s=3.0)
+    v = VehicleState(StillnessLimits(max_rate_dps=limit_dps, max_speed_mps=PX4_STILLNESS["max_speed_mps"]), heartbeat_timeout_s=3.0)
     single = []
     for t, m in msgs:
         v.update(m, t)

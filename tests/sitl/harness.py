@@ -182,10 +182,10 @@ def start_mavproxy(workdir: Path):
 
 def service_config(path: Path, recordings: Path, params_file: Path, profile: str = "tactical-mems", time_limit_s: float = 300.0,
                    bias_instability_dps: float = 7.9e-4, link: str | None = None, autopilot: str | None = None,
-                   max_rate_dps: float | None = None) -> Path:
+                   max_rate_dps: float | None = None, max_speed_mps: float | None = None) -> Path:
     """config/sim-sitl.yaml with a short alignment (10 s dwells, one lap or so), no automatic start, and a
     home switch on the simulated yaw stage; link and autopilot (service.link, service.autopilot) for
-    PX4 SITL (px4_harness.py), else the shipped ArduSub ones; max_rate_dps: service.stillness.max_rate_dps."""
+    PX4 SITL (px4_harness.py), else the shipped ArduSub ones; max_rate_dps, max_speed_mps: service.stillness's."""
     import yaml
 
     from companion.domain.shipped import shipped_config_dir
@@ -203,6 +203,8 @@ def service_config(path: Path, recordings: Path, params_file: Path, profile: str
         d["service"]["autopilot"] = autopilot
     if max_rate_dps is not None:
         d["service"].setdefault("stillness", {})["max_rate_dps"] = max_rate_dps
+    if max_speed_mps is not None:
+        d["service"].setdefault("stillness", {})["max_speed_mps"] = max_speed_mps
     d["simulation"]["home_switches"] = {"yaw": {"offset_steps": 40, "window_steps": 30, "repeatability_sd_steps": 0.1}}
     path.write_text(yaml.safe_dump(d))
     return path

@@ -38,6 +38,11 @@ samples of ATTITUDE roll/pitch rate median 0.34 deg/s, max 1.24, of HIGHRES_IMU 
 1.85; the service judges a rate by its mean over 0.2 s (vehicle_state.STILL_WINDOW_S), which was at most
 0.51 (ATTITUDE) and 0.52 deg/s (HIGHRES_IMU) in 60 s (tests/sitl/px4_probe.py link, 2026-12-24): the
 shipped 0.5 is at the noise, 1.0 twice above it (and a single sample needs 4 deg/s to count alone)."""
+STILL_MAX_SPEED_MPS = 0.3
+"""service.stillness.max_speed_mps for PX4 SIH: EKF2's LOCAL_POSITION_NED velocity of the static, GPS-aided
+vehicle wanders (correlated, so a window's mean is no smaller): median 0.013-0.02 m/s before our heading,
+0.03 after it, max 0.166 m/s over 12 min; with the shipped 0.05 the re-alignment of the 2026-12-24 run
+paused 15 times ("the vehicle moved during a dwell", every one from this speed: the service's tlog)."""
 
 
 def px4_binary() -> Path | None:

@@ -36,7 +36,8 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     sitl = px4_harness.Px4Sitl(out / "px4")
     cfg = harness.service_config(out / "service.yaml", out / "runs", out / "params.yaml", link=f"udpin:127.0.0.1:{px4_harness.SERVICE_UDP_PORT}",
-                                 autopilot="px4", max_rate_dps=px4_harness.STILL_MAX_RATE_DPS)
+                                 autopilot="px4", max_rate_dps=px4_harness.STILL_MAX_RATE_DPS,
+                                 max_speed_mps=px4_harness.STILL_MAX_SPEED_MPS)
     service = mavproxy = gcs = None
     res: dict = {}
     try:
