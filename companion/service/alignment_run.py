@@ -112,7 +112,7 @@ class AlignmentRun:
                                     self.laps * self.schedule.positions_per_lap)
         self.stop = StopRule(self.method, latitude, s.accel_model, self.collector, s.clock, self.laps, self.target, self.limit,
                              self._decided, sensors=s.rig.sensors, bias_epochs_s=epochs, pipeline=s.config.pipeline,
-                             compute=lambda work: run_responsive(work, s.checkpoint.checkpoint),
+                             compute=lambda work: run_responsive(work, s.checkpoint.checkpoint, sleep=s.clock.sleep_s),
                              estimate_each_lap=s.settings.inject_below_sigma_deg is not None)
         self.stop.started_s -= base_acquisition_s
 
@@ -188,7 +188,7 @@ class AlignmentRun:
                                                    sensors=source.meta.sensors, bias_epochs_s=source.restarts_after_s)
 
         try:
-            recorded, dwells, result = run_responsive(work, s.checkpoint.checkpoint)
+            recorded, dwells, result = run_responsive(work, s.checkpoint.checkpoint, sleep=s.clock.sleep_s)
         except MethodInputError as exc:
             return self.failed(f"no estimate: {exc}", cmd.MAV_RESULT_FAILED)
         s.report(EstimateJudged(result.quality))

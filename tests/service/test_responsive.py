@@ -69,3 +69,37 @@ def test_the_polling_clock_sleeps_in_slices_and_polls_after_each():
     assert len(seen) == 10
     with pytest.raises(ValueError, match="negative or NaN"):
         pc.sleep_s(float("nan"))
+
+
+class _Clock:
+    """A virtual clock that sleeps wall time too (sim PacedClock) or not (VirtualClock)."""
+
+    def __init__(self, wall: bool):
+        self.now, self.wall = 0.0, wall
+
+    def sleep_s(self, d):
+        self.now += d
+        if self.wall:
+            import time
+
+            time.sleep(d)
+
+
+@pytest.mark.parametrize("wall", [True, False])
+def test_a_clock_that_keeps_wall_time_moves_on_while_the_work_runs_and_a_virtual_one_does_not(wall):
+    """The simulated rig in real time stood still through each lap-end estimate on PX4 SITL: no ack, no
+    ODOMETRY for 1.46 s (responsive.py); a virtual clock is not advanced by the wall time of the work."""
+    import time
+
+    clock = _Clock(wall)
+    seen = []
+
+    def work():
+        time.sleep(0.6)
+        return 1
+
+    assert run_responsive(work, lambda: seen.append(clock.now), poll_every_s=0.1, sleep=clock.sleep_s) == 1
+    if wall:
+        assert len(seen) >= 3 and seen == sorted(seen) and seen[-1] - seen[0] >= 0.2 and clock.now >= 0.4
+    else:
+        assert len(seen) >= 3 and clock.now <= 0.0021       # the one probe sleep, nothing more

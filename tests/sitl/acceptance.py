@@ -40,6 +40,13 @@ def wrap180(x: float) -> float:
     return (x + 180.0) % 360.0 - 180.0
 
 
+def is_heading_text(text: str) -> bool:
+    """The service's "NF: heading 86.90 +- 5.29 deg (ok)", not "NF: heading dropped: ..." (the 2026-12-24 PX4
+    run's re-alignment was timed from a drop 5 min before its heading: no time to 1 deg came out)."""
+    rest = text[len("NF: heading "):] if text.startswith("NF: heading ") else ""
+    return rest[:1].isdigit()
+
+
 def wait_for(pred, timeout_s: float, what: str, poll_s: float = 0.2):
     end = time.time() + timeout_s
     while time.time() < end:
@@ -189,7 +196,7 @@ def main(argv=None) -> int:
         time.sleep(10.0)
         progress = [p for tt, c, r, p, _ in gcs.seen.acks if tt >= t and c == start_cmd and r == mavlink.MAV_RESULT_IN_PROGRESS]
         progress_t = [tt for tt, c, r, p, _ in gcs.seen.acks if tt >= t and c == start_cmd and r == mavlink.MAV_RESULT_IN_PROGRESS]
-        first_vpe_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1] and x.startswith("NF: heading")), t_acc)
+        first_vpe_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1] and is_heading_text(x)), t_acc)
         figures["first_alignment"] = {
             "heading_deg": heading1, "alignment_wall_s": t_acc - t,
             **settle_figures(observer.seen.attitude, first_vpe_text, heading1, heading1),
@@ -235,9 +242,10 @@ def main(argv=None) -> int:
         t = start()
         done = wait_for(lambda: ack(gcs, start_cmd, mavlink.MAV_RESULT_ACCEPTED, t), 1800, "ACCEPTED for the re-alignment", poll_s=1.0)
         heading2 = done[4] / 100.0
-        t_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1] and x.startswith("NF: heading")), done[0])
+        t_text = next((tt for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1] and is_heading_text(x)), done[0])
         time.sleep(65.0)
         figures["realignment"] = {"heading_deg": heading2, "ekf_before_deg": before, "change_deg": wrap180(heading2 - before),
+                                  "dropped_before": [x for tt, s, c, x in observer.seen.texts if tt >= t and c == TARGET[1] and "dropped" in x],
                                   **settle_figures(observer.seen.attitude, t_text, heading2, before),
                                   "texts": [x for tt, s, c, x in observer.seen.texts if tt >= t and ("EKF" in x or "source" in x)][:10]}
         gcs.send(gcs.mav.param_set_encode(*TARGET, b"NF_MOUNT_YAW", 0.0, mavlink.MAV_PARAM_TYPE_REAL32))
