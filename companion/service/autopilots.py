@@ -78,9 +78,9 @@ class PX4(Autopilot):
     params_bytewise = True
     send_spacing_s = SEND_SPACING_S
     yaw_reset_again_s = YAW_RESET_AGAIN_S
-    firmware_caveat = ("service.autopilot px4: tested against PX4 SITL in part; a re-alignment did not take there, QGC's parameter list "
-                       "and acks lose messages through PX4's forwarding, and the stillness limit must exceed the vehicle's rate noise "
-                       "(docs/service.md, Measured on PX4 SITL)")
+    firmware_caveat = ("service.autopilot px4: tested against PX4 SITL (SIH on the ground), not on a vehicle; the carried heading "
+                       "for 310 s there, not an hour; service.stillness must sit above the vehicle's rate noise and EKF2's velocity "
+                       "wander (docs/service.md, Measured on PX4 SITL)")
 
     def heading_message(self, mav, usec, heading_deg, sigma_deg, reset_counter, sysid, compid, command_ok):
         """command_ok: whether PX4 accepted MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE (None: not yet known);

@@ -89,14 +89,14 @@ def test_px4_command_and_odometry_content():
     assert math.isclose(o.pose_covariance[20], math.radians(1.0) ** 2, rel_tol=1e-6) and math.isnan(o.pose_covariance[0])
 
 
-def test_run_with_px4_says_once_at_start_what_px4_sitl_did_not_pass(tmp_path):
+def test_run_with_px4_says_once_at_start_what_px4_sitl_did_not_show(tmp_path):
     b = bundle(tmp_path, service={"autopilot": "px4"})
     try:
         serve_until(b, lambda s: False, max_s=2.0)
         said = [e for e in b.events if "PX4 SITL" in e]
-        assert said == ["service.autopilot px4: tested against PX4 SITL in part; a re-alignment did not take there, QGC's parameter "
-                        "list and acks lose messages through PX4's forwarding, and the stillness limit must exceed the vehicle's rate "
-                        "noise (docs/service.md, Measured on PX4 SITL)"]
+        assert said == ["service.autopilot px4: tested against PX4 SITL (SIH on the ground), not on a vehicle; the carried heading for "
+                        "310 s there, not an hour; service.stillness must sit above the vehicle's rate noise and EKF2's velocity wander "
+                        "(docs/service.md, Measured on PX4 SITL)"]
     finally:
         b.close()
 

@@ -42,7 +42,7 @@ STILL_MAX_SPEED_MPS = 0.3
 """service.stillness.max_speed_mps for PX4 SIH: EKF2's LOCAL_POSITION_NED velocity of the static, GPS-aided
 vehicle wanders (correlated, so a window's mean is no smaller): median 0.013-0.02 m/s before our heading,
 0.03 after it, max 0.166 m/s over 12 min; with the shipped 0.05 the re-alignment of the 2026-12-24 run
-paused 15 times ("the vehicle moved during a dwell", every one from this speed: the service's tlog)."""
+paused 26 times ("the vehicle moved during a dwell" and before moves, every one from this speed: the service's tlog)."""
 
 
 def px4_binary() -> Path | None:
