@@ -92,8 +92,8 @@ HIGHRES_IMU_HZ = 50.0
 GYRO_NOISE_RAD_S = 0.015            # EKF2_GYR_NOISE: the yaw variance grows by its square per second
 GROUND_FORCED_FUSION_S = 1.0       # fuseYaw on the ground: a gated-out sample is fused clipped, if none fused for 1 s
 
-MAVLINK_MESSAGE_T_BYTES = 291          # sizeof(mavlink_message_t): 12 header, 264 payload64, 2 ck, 13 signature
-FORWARD_BUFFER_BYTES = 2 * MAVLINK_MESSAGE_T_BYTES + 1
+PX4_MESSAGE_T_BYTES = 291          # sizeof(mavlink_message_t): 12 header, 264 payload64, 2 ck, 13 signature
+FORWARD_BUFFER_BYTES = 2 * PX4_MESSAGE_T_BYTES + 1
 FORWARD_PASS_RADIO_S = 0.01            # MAVLINK_MAX_INTERVAL: the slowest pass of a PX4 link's loop (a radio's data rate)
 SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)     # Linux: kernel receive time of each datagram
 
