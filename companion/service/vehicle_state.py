@@ -31,6 +31,8 @@ STILL_WINDOW_S = 0.2
 """The window over which a rate stream is averaged (the stream's own time)."""
 SPIKE_FACTOR = 4.0
 """One sample above this many times max_rate_dps is motion, whatever the window's mean."""
+WINDOW_MAX_SAMPLES = 64
+"""At most this many samples in a window (PX4's 100 Hz ATTITUDE puts 20 in 0.2 s)."""
 
 
 class RateWindow:
@@ -42,15 +44,16 @@ class RateWindow:
 
     def add(self, t_s: float, rates: tuple[float, ...]) -> float:
         """A sample (its own timestamp, s; rates in any one unit); the largest |mean| over the window now.
-        A timestamp before the last one (a reboot, a clock step) starts the window afresh."""
-        if self._samples and (t_s < self._samples[-1][0] or len(rates) != len(self._sums)):
+        A timestamp not after the last one (a reboot, a clock step, a stream that leaves it 0) starts the
+        window afresh: such a stream is judged sample by sample, never averaged over its whole past."""
+        if self._samples and (t_s <= self._samples[-1][0] or len(rates) != len(self._sums)):
             self._samples.clear()
         if not self._samples:
             self._sums = [0.0] * len(rates)
         self._samples.append((t_s, rates))
         for i, r in enumerate(rates):
             self._sums[i] += r
-        while self._samples and self._samples[0][0] <= t_s - STILL_WINDOW_S:
+        while self._samples and (self._samples[0][0] <= t_s - STILL_WINDOW_S or len(self._samples) > WINDOW_MAX_SAMPLES):
             _, old = self._samples.popleft()
             for i, r in enumerate(old):
                 self._sums[i] -= r

@@ -350,3 +350,17 @@ def test_in_progress_acks_keep_coming_within_qgcs_1p2_s_while_a_run_is_paused(tm
         assert max(y - x for x, y in zip(t, t[1:])) <= 1.2
     finally:
         b.close()
+
+
+def test_a_rate_stream_without_advancing_timestamps_is_judged_sample_by_sample():
+    """Safety: a stream whose time stays 0 is never averaged over its past (a turn would vanish in it)."""
+    from companion.service.vehicle_state import StillnessLimits, VehicleState
+
+    mav = dialect.load().MAVLink(None, 1, 1)
+    v = VehicleState(StillnessLimits(max_rate_dps=1.0), heartbeat_timeout_s=3.0)
+    v.update(mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 3), 0.0)
+    for i in range(500):
+        v.update(mav.raw_imu_encode(0, 0, 0, -1000, 0, 0, 1, 0, 0, 0), 0.01 * i)      # still, time_usec 0
+    assert v.last_motion_s is None
+    v.update(mav.raw_imu_encode(0, 0, 0, -1000, 0, 0, round(math.radians(1.5) * 1000), 0, 0, 0), 5.0)   # 1.5 deg/s
+    assert v.last_motion_s == 5.0
