@@ -95,12 +95,15 @@ def main(argv=None) -> int:
     if a.autopilot == "px4":
         import px4_harness
 
+        harness.require_free_udp_ports(px4_harness.GCS_UDP_PORT, px4_harness.OBSERVER_UDP_PORT, px4_harness.SERVICE_UDP_PORT,
+                                       px4_harness.GCS_REMOTE_PORT)
         sitl = px4_harness.Px4Sitl(out / "px4")
         cfg = harness.service_config(out / "service.yaml", out / "runs", out / "params.yaml", profile=a.profile,
                                      link=f"udpin:127.0.0.1:{px4_harness.SERVICE_UDP_PORT}", autopilot="px4",
                                      max_rate_dps=px4_harness.STILL_MAX_RATE_DPS, max_speed_mps=px4_harness.STILL_MAX_SPEED_MPS)
         observer_url, start_router = f"udpin:127.0.0.1:{px4_harness.OBSERVER_UDP_PORT}", px4_harness.start_mavproxy
     else:
+        harness.require_free_udp_ports(harness.GCS_UDP_PORT)
         sitl = harness.Sitl(out / "sitl")
         cfg = harness.service_config(out / "service.yaml", out / "runs", out / "params.yaml", profile=a.profile)
         observer_url, start_router = f"tcp:127.0.0.1:{harness.OBSERVER_PORT}", harness.start_mavproxy

@@ -180,6 +180,23 @@ def start_mavproxy(workdir: Path):
                             cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
 
 
+def require_free_udp_ports(*ports: int) -> None:
+    """Refuse to start when another process holds a UDP port the harness listens on: pymavlink's udpin
+    binds with SO_REUSEADDR, so a second acceptance run (ArduSub and PX4 both send the ground station's
+    traffic to GCS_UDP_PORT) would share the port silently and each would read the other's messages
+    (seen 2026-12-24: the ArduSub run's ground station counted the PX4 run's NF_STATE 4). A plain bind
+    without SO_REUSEADDR fails while such a socket exists."""
+    import socket
+
+    for port in ports:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError as exc:
+                raise SystemExit(f"UDP port {port} is in use ({exc.strerror}): another SITL acceptance run or ground station is "
+                                 "listening there; run one at a time") from None
+
+
 def service_config(path: Path, recordings: Path, params_file: Path, profile: str = "tactical-mems", time_limit_s: float = 300.0,
                    bias_instability_dps: float = 7.9e-4, link: str | None = None, autopilot: str | None = None,
                    max_rate_dps: float | None = None, max_speed_mps: float | None = None) -> Path:
