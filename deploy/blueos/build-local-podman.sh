@@ -78,8 +78,9 @@ build)
     ;;
 check)
     # The image's file system, run with chroot (qemu-user through binfmt_misc for ARM) instead of
-    # `podman run`, which needs what a sandbox may not allow (crun's setrlimit): a container is created,
-    # never started, and its writable root mounted. The golden recording is copied in (.dockerignore keeps
+    # `podman run`, which needs what a sandbox may not allow (crun's setrlimit and cgroups; docs/deploy.md
+    # has the runc and --ulimit options that ran it there): a container is created, never started, and
+    # its writable root mounted. The golden recording is copied in (.dockerignore keeps
     # tests/ out of the image).
     ctr=$(podman create "$TAG")
     mnt=$(podman mount "$ctr")
