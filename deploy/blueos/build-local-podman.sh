@@ -7,16 +7,18 @@
 #   deploy/blueos/build-local-podman.sh base  ARCH   # debian:trixie-slim made with debootstrap, imported
 #   deploy/blueos/build-local-podman.sh build ARCH   # podman build of deploy/blueos/Dockerfile
 #   deploy/blueos/build-local-podman.sh check ARCH   # the CLI, check-config and replay in the image's files
+#   deploy/blueos/build-local-podman.sh health ARCH  # podman run of the simulated rig; the HEALTHCHECK
 # ARCH: arm64, armhf (linux/arm/v7) or amd64. Environment:
 #   WORK        where the root file systems go (default /var/tmp/north-finder-image)
 #   MIRROR      Debian mirror (default http://deb.debian.org/debian)
 #   BUILD_OPTS  more `podman build` options, e.g. -v mounts of a TLS proxy's CA bundle and /etc/pip.conf
 #   TAG         image name (default localhost/blueos-north-finder:0.1.0-ARCH)
+#   RUN_OPTS    more `podman run` options for `health`, e.g. --runtime=runc and --ulimit within the limits
 # With a registry and docker buildx, the Dockerfile's own header is the way to build; this script only
 # stands in for `FROM debian:trixie-slim` and `docker run` where those are not available.
 set -eu
 
-usage() { sed -n '7,10p' "$0" >&2; exit 2; }
+usage() { sed -n '7,11p' "$0" >&2; exit 2; }
 [ $# -eq 2 ] || usage
 step=$1 arch=$2
 case $arch in
@@ -28,6 +30,7 @@ esac
 WORK=${WORK:-/var/tmp/north-finder-image}
 MIRROR=${MIRROR:-http://deb.debian.org/debian}
 BUILD_OPTS=${BUILD_OPTS:-}
+RUN_OPTS=${RUN_OPTS:-}
 TAG=${TAG:-localhost/blueos-north-finder:0.1.0-$arch}
 root=$WORK/root-$arch
 base=localhost/debian:trixie-slim-$arch
@@ -105,6 +108,38 @@ sys.exit(r.returncode)' "$@"
 print("python", sys.version.split()[0], "numpy", numpy.__version__, "scipy", scipy.__version__)'
     measured north-finder replay /tmp/golden-recording --json
     measured north-finder run --laps 1 --json --out /tmp/runs
+    ;;
+health)
+    # The image's HEALTHCHECK against a running service: the shipped config/sim.yaml (simulated rig and
+    # autopilot, so no device is needed) in real time, with the page where the check asks
+    # (127.0.0.1:8099, as config/blueos.yaml); then a container with no service, whose check must fail.
+    py='import os, yaml
+c = yaml.safe_load(open("/etc/north-finder/sim.yaml"))
+c["simulation"]["real_time"] = True
+c["recordings_dir"] = "/tmp/runs"
+c["service"]["web"] = {"enabled": True, "bind": "127.0.0.1", "port": 8099}
+yaml.safe_dump(c, open("/tmp/sim-web.yaml", "w"))
+os.execvp("north-finder", ["north-finder", "run", "--config", "/tmp/sim-web.yaml"])'
+    # shellcheck disable=SC2086
+    ctr=$(podman run -d $RUN_OPTS --network host "$TAG" python3 -c "$py")
+    trap 'podman rm -f "$ctr" >/dev/null' EXIT
+    t0=$(date +%s)
+    until podman healthcheck run "$ctr" >/dev/null 2>&1; do
+        [ $(( $(date +%s) - t0 )) -lt 300 ] || { podman logs --tail 20 "$ctr" >&2; echo "not healthy in 300 s" >&2; exit 1; }
+        sleep 5
+    done
+    echo "healthy after $(( $(date +%s) - t0 )) s: $(podman inspect --format '{{.State.Health.Status}}' "$ctr")"
+    # What `docker stop` sends by default: SIGTERM, SIGKILL after 10 s.
+    t0=$(date +%s)
+    podman stop -t 10 "$ctr" >/dev/null
+    echo "stopped in $(( $(date +%s) - t0 )) s, exit code $(podman inspect --format '{{.State.ExitCode}}' "$ctr")"
+    podman rm "$ctr" >/dev/null
+    # shellcheck disable=SC2086
+    ctr=$(podman run -d $RUN_OPTS --network host "$TAG" sleep 300)
+    trap 'podman rm -f -t 0 "$ctr" >/dev/null' EXIT
+    if podman healthcheck run "$ctr" >/dev/null 2>&1; then echo "healthy with no service" >&2; exit 1; fi
+    # (its status stays "starting": failures in the HEALTHCHECK's start period do not count)
+    echo "no service: the check fails, status $(podman inspect --format '{{.State.Health.Status}}' "$ctr")"
     ;;
 *) usage ;;
 esac
