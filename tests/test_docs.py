@@ -275,10 +275,10 @@ def test_readme_json_keys_of_run_are_the_ones_it_prints(tmp_path, capsys):
 def test_the_wall_time_and_memory_figures_come_with_their_command():
     """Wall times and RSS are measured ranges on a stated machine with the command (issue 27 items 1, 2):
     the test checks they are there, not a timing."""
-    found(r"measured with `/usr/bin/time -v north-finder run` on a 2-core x86-64 machine shared with other jobs: "
-          r"[\d-]+ s of CPU time and [\d-]+ s of wall time, peak RSS \d+ MB, in a checkout; in a fresh venv after "
-          r"`pip install .`, at a load of [\d-]+, \d+ s of CPU and [\d.]+ min, and the very first run, which also "
-          r"generates the MAVLink dialect once, \d+ s of CPU, [\d.]+ min and a \d+ MB peak", "README.md")
+    found(r"measured with `/usr/bin/time -v north-finder run` on a 2-core x86-64 machine: in a fresh venv after "
+          r"`pip install .` \(\d+ s\), the very first run, which also generates the MAVLink dialect once, \d+ s of CPU, "
+          r"\d+ s of wall time and a \d+ MB peak RSS, the runs after it \d+ s of CPU, \d+ s of wall time and \d+ MB "
+          r"\(\d{4}-\d\d-\d\d, load about \d+; at a load of [\d-]+ the same took [\d-]+ s of CPU and [\d.-]+ min\)", "README.md")
     found(r"service RSS with the simulator in-process \| \d+ MB peak \(`north-finder run`, sim.yaml: [\d.-]+ MB over 3 runs, "
           r"[\d-]+, `/usr/bin/time -v north-finder run`", "docs/reliability.md")
     found(r"dialect generation \(once, in a child process\) \| \d+ MB for a moment, about \d+ s \(`XDG_CACHE_HOME=", "docs/reliability.md")
