@@ -39,6 +39,9 @@ class Busy:
     start_pending: bool
     homing_pending: bool
     single_alignment: bool
+    carrying: bool = False
+    """A heading is carried from the stage at its mark (injected or held): a switch search would turn the
+    stage under it."""
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,11 @@ class CommandHandler:
             return Refused(who, cmd.MAV_RESULT_TEMPORARILY_REJECTED, "a run is in progress; homing refused", MAV_SEVERITY_WARNING)
         if params[0] == HOMED_AT_MARK:
             return OperatorHomed(who, f"operator confirmation from system {who.system}")
+        if busy.carrying:
+            # the carry reads the turntable's z gyro at the mark: the search's turn would read as the vehicle's
+            return Refused(who, cmd.MAV_RESULT_TEMPORARILY_REJECTED,
+                           "homing refused: a heading is carried from the stage at its mark and the search would turn the stage "
+                           "under it; start a new alignment instead", MAV_SEVERITY_WARNING)
         if not self._has_switch():
             return Refused(who, cmd.MAV_RESULT_DENIED, "no yaw home switch configured; param1 = 1")
         refusal = self.motion_refusal()

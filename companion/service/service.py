@@ -349,7 +349,8 @@ class NorthFinderService:
 
     # ---- commands: decided by the handler, carried out here ------------------------------------
     def _busy(self) -> Busy:
-        return Busy(self._status.running, self.pending_start is not None, self.pending_homing is not None, self.single_alignment)
+        return Busy(self._status.running, self.pending_start is not None, self.pending_homing is not None, self.single_alignment,
+                    carrying=self.injector.carried is not None)
 
     def _ack(self, result: int, progress: int = 0, param2: int = 0, who: Requester | None = None) -> None:
         """A COMMAND_ACK to `who`, else to the running start's requester (nobody: nothing sent)."""

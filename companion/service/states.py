@@ -35,12 +35,12 @@ class ServiceState(StrEnum):
 _S = ServiceState
 
 TRANSITIONS: dict[ServiceState, tuple[ServiceState, ...]] = {
-    _S.IDLE: (_S.LEVELING, _S.ACQUIRING, _S.PAUSED, _S.FAILED, _S.STAGE_UNKNOWN),
+    _S.IDLE: (_S.LEVELING, _S.ACQUIRING, _S.PAUSED, _S.FAILED, _S.STAGE_UNKNOWN, _S.HOMING),
     _S.LEVELING: (_S.ACQUIRING, _S.PAUSED, _S.FAILED, _S.STAGE_UNKNOWN),
     _S.ACQUIRING: (_S.PAUSED, _S.INJECTING, _S.IDLE, _S.FAILED, _S.STAGE_UNKNOWN),
     _S.PAUSED: (_S.LEVELING, _S.ACQUIRING, _S.IDLE, _S.INJECTING, _S.FAILED, _S.HOMING, _S.STAGE_UNKNOWN),
     _S.INJECTING: (_S.LEVELING, _S.ACQUIRING, _S.PAUSED, _S.FAILED, _S.STAGE_UNKNOWN),
-    _S.FAILED: (_S.LEVELING, _S.ACQUIRING, _S.PAUSED, _S.STAGE_UNKNOWN),
+    _S.FAILED: (_S.LEVELING, _S.ACQUIRING, _S.PAUSED, _S.STAGE_UNKNOWN, _S.HOMING),
     _S.STAGE_UNKNOWN: (_S.IDLE, _S.HOMING),
     _S.HOMING: (_S.LEVELING, _S.IDLE, _S.PAUSED, _S.STAGE_UNKNOWN),
 }
@@ -75,6 +75,8 @@ WHY: dict[tuple[ServiceState, ServiceState], str] = {
     (_S.FAILED, _S.STAGE_UNKNOWN): "stage lost",
     (_S.STAGE_UNKNOWN, _S.IDLE): "homed by the operator",
     (_S.STAGE_UNKNOWN, _S.HOMING): "start or HOMED 2, with a switch",
+    (_S.IDLE, _S.HOMING): "HOMED 2 on a known stage (nothing carried)",
+    (_S.FAILED, _S.HOMING): "HOMED 2 on a known stage (nothing carried)",
     (_S.HOMING, _S.LEVELING): "switch found: the run goes on",
     (_S.HOMING, _S.IDLE): "switch found (HOMED 2)",
     (_S.HOMING, _S.PAUSED): "armed, moving or link lost",

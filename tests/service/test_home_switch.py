@@ -169,3 +169,31 @@ def test_a_backlash_larger_than_the_yaw_approach_is_not_taken_up(tmp_path, appro
         assert out.ok and (error > 0.3 if bound is None else error < bound), error
     finally:
         b.close()
+
+
+def test_homed_2_on_a_known_idle_stage_homes_it_and_while_a_heading_is_carried_it_is_refused(tmp_path):
+    """MAV_CMD_NORTH_FINDER_HOMED 2 from any ground station at any time is checked, never a crash: on a known
+    stage with nothing carried the switch search runs (idle -> homing -> idle); while a heading is carried
+    (injecting) the search would turn the stage under the carry, which reads the turntable's z gyro at the
+    mark, so it is refused with the reason and the heading stays. (Before: "service state idle -> homing is
+    not in the transition table" killed the service; seen on PX4 SITL 2026-12-24 with HOMED 2 while injecting.)"""
+    b = bundle(tmp_path, simulation={"home_switches": SWITCH}, procedure={"laps": 1})
+    try:
+        s = b.service
+        after(b, 3.0, lambda now: b.ground_station.homed(2.0))
+        serve_until(b, lambda x: len(b.ground_station.acks) >= 2 and not x.running, max_s=120.0)
+        assert [m.result for _, m in b.ground_station.acks] == [mavlink.MAV_RESULT_IN_PROGRESS, mavlink.MAV_RESULT_ACCEPTED]
+        assert s.state == "idle" and s.stage.known and s.stage.state.homed_by == "switch"
+        b.ground_station.start(laps=1)
+        serve_until(b, lambda x: x.alignment_done(), max_s=3600.0)
+        assert s.state == "injecting" and s.injector.carried is not None
+        heading = s.injector.carried.heading_deg()
+        n = len(b.ground_station.acks)
+        b.ground_station.homed(2.0)
+        serve_until(b, lambda x: len(b.ground_station.acks) > n, max_s=10.0)
+        serve_until(b, lambda x: False, max_s=2.0)
+        assert [m.result for _, m in b.ground_station.acks[n:]] == [mavlink.MAV_RESULT_TEMPORARILY_REJECTED]
+        assert any("homing refused: a heading is carried" in t for _, _, t in b.ground_station.texts)
+        assert s.state == "injecting" and abs(wrap_180(s.injector.carried.heading_deg() - heading)) < 0.01
+    finally:
+        b.close()
