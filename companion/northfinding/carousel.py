@@ -165,11 +165,11 @@ def summarise_leg(d: Dwell, accel_model: AccelTemperatureModel, latitude_deg: fl
         gyro = np.asarray(d.gyro_dps if array is None else array[:, chip, :], dtype=float)
         temp = np.asarray(d.temp_c if d.block.array_temp_c is None else d.block.array_temp_c[:, chip], dtype=float)
         if array is not None:
-            health = gyro_health(t, gyro, temp_c=temp)  # each chip's own temperature (1e308 would overflow its regressors)
+            # each chip's own temperature (1e308 would overflow its regressors), named by its column
+            health = gyro_health(t, gyro, temp_c=temp, temp_column=f"temp{chip}_c" if chip else "temp_c")
             problems = health.problems() + turning_stuck_problems(health, gyro)
             if problems:
-                text = "; ".join(problems)
-                chip_problems.append(f"chip {chip}: " + (text.replace("temperature temp_c", f"temperature temp{chip}_c") if chip else text))
+                chip_problems.append(f"chip {chip}: " + "; ".join(problems))
                 continue
         temp = temp - temp[0]
         keep_x, _ = robust_keep(gyro[:, 0])

@@ -56,6 +56,8 @@ class GyroHealth:
     accel_mean_g: float = 1.0
     """Length of the dwell's mean specific force over its finite, in-range samples (g); NaN when none."""
     temp_bad: int = 0
+    temp_column: str = "temp_c"
+    """The recording's column the temperature came from (an array's chip k > 0: temp{k}_c), for the reason."""
     """Temperature samples not finite or beyond +-MAX_PLAUSIBLE_TEMP_C."""
 
     def problems(self) -> tuple[str, ...]:
@@ -88,7 +90,7 @@ class GyroHealth:
             out.append(f"accelerometer: the still dwell's mean specific force is {g:.3g} g, outside "
                        f"{STILL_GRAVITY_G[0]:g}-{STILL_GRAVITY_G[1]:g} g (a still sensor reads gravity, 1 g)")
         if self.temp_bad:
-            out.append(f"temperature temp_c: {self.temp_bad} sample(s) not finite or beyond +-{MAX_PLAUSIBLE_TEMP_C:g} degC")
+            out.append(f"temperature {self.temp_column}: {self.temp_bad} sample(s) not finite or beyond +-{MAX_PLAUSIBLE_TEMP_C:g} degC")
         return tuple(out)
 
     @property
@@ -97,9 +99,10 @@ class GyroHealth:
         return (self.distinct_values[0] <= 1, self.distinct_values[1] <= 1)
 
 
-def gyro_health(t_s: np.ndarray, gyro_dps: np.ndarray, accel_mps2: np.ndarray | None = None, temp_c: np.ndarray | None = None) -> GyroHealth:
+def gyro_health(t_s: np.ndarray, gyro_dps: np.ndarray, accel_mps2: np.ndarray | None = None, temp_c: np.ndarray | None = None,
+                temp_column: str = "temp_c") -> GyroHealth:
     """GyroHealth of one dwell's samples (t_s (n,), gyro_dps (n, >=2), deg/s; accel_mps2 (n, 3), m/s^2, and
-    temp_c (n,), degC, when given)."""
+    temp_c (n,), degC, when given; temp_column: the recording's column temp_c came from, named in the reason)."""
     n = int(t_s.shape[0])
     nonfinite, oor, ext, distinct = [], [], [], []
     for k in (0, 1):
@@ -133,7 +136,7 @@ def gyro_health(t_s: np.ndarray, gyro_dps: np.ndarray, accel_mps2: np.ndarray | 
     if temp_c is not None:
         temp = np.asarray(temp_c, dtype=float)
         finite = np.isfinite(temp)
-        health = replace(health, temp_bad=int(temp.size - np.sum(np.abs(temp[finite]) <= MAX_PLAUSIBLE_TEMP_C)))
+        health = replace(health, temp_bad=int(temp.size - np.sum(np.abs(temp[finite]) <= MAX_PLAUSIBLE_TEMP_C)), temp_column=temp_column)
     return health
 
 
