@@ -174,6 +174,11 @@ def make_bases(work: Path) -> tuple[Base, Base]:
     return make_base(work, "base", BASE_ARGS), make_base(work, "base-v2", V2_BASE_ARGS)
 
 
+def _tagged(kind: str, base: Base) -> str:
+    """A case's kind, with ':v2' when it was made from the v2 base (the report counts the two apart)."""
+    return kind if base.version == 1 else f"{kind}:v2"
+
+
 def _rows(base: Base) -> list[list[str]]:
     return [list(r) for r in base.rows]
 
@@ -268,7 +273,7 @@ def _caught(rng: random.Random, base: Base, work: Path) -> Case:
         assert n - len(keep) > n / 2
     rec = base.write(work / "rec", rows)
     chip_of = chip if len(base.chips) > 1 and kind not in ("accel_cell", "accel_zero", "accel_scale_all", "accel_scale_dwell", "dwell_dropouts") else None
-    return Case(f"{kind}{'' if base.version == 1 else ':v2'}", "caught", _recording_command(rng, rec, work, base), corrupted, chip=chip_of)
+    return Case(_tagged(kind, base), "caught", _recording_command(rng, rec, work, base), corrupted, chip=chip_of)
 
 
 # --- bad input (expect "error") --------------------------------------------------------------------
@@ -315,7 +320,7 @@ def _error(rng: random.Random, base: Base, work: Path) -> Case:
         which = rng.choice(["samples.csv", "recording.yaml", "both"])
         for name in (["samples.csv", "recording.yaml"] if which == "both" else [which]):
             (rec / name).unlink()
-        return Case(kind, "error", _recording_command(rng, rec, work, base))
+        return Case(_tagged(kind, base), "error", _recording_command(rng, rec, work, base))
     elif kind == "yaml_syntax":
         meta = meta + rng.choice(["units: [gyro\n", "a: b: c\n", "notes: \"x\n", "\tx: 1\n", "- 1\n"])
     elif kind == "table_rate_in_leg":  # v2: a leg's table rate is one figure for all its rows
@@ -333,7 +338,7 @@ def _error(rng: random.Random, base: Base, work: Path) -> Case:
         i = rng.randrange(len(rows))
         rows[i][2] = rng.choice(["17", "40", "1000"])
     rec = base.write(work / "rec", rows, meta, samples_text)
-    return Case(kind if base.version == 1 else f"{kind}:v2", "error", _recording_command(rng, rec, work, base))
+    return Case(_tagged(kind, base), "error", _recording_command(rng, rec, work, base))
 
 
 SIM_VALID = {
@@ -441,7 +446,7 @@ def _clean(rng: random.Random, base: Base, work: Path) -> Case:
         samples_text = text[: len(text) - rng.randint(2, 30)]
         same = False
     rec = base.write(work / "rec", rows, meta, samples_text, gz)
-    return Case(kind if base.version == 1 else f"{kind}:v2", "clean", _recording_command(rng, rec, work, base), same_heading=same)
+    return Case(_tagged(kind, base), "clean", _recording_command(rng, rec, work, base), same_heading=same)
 
 
 # --- fuzz with no known meaning (expect "any") -------------------------------------------------------
@@ -507,7 +512,7 @@ def _any(rng: random.Random, base: Base, work: Path) -> Case:
     if text is None:
         text = "\n".join([base.header] + [",".join(r) for r in rows]) + "\n"
     (rec / "samples.csv").write_bytes(text.encode("utf-8", "surrogateescape"))
-    return Case(kind if base.version == 1 else f"{kind}:v2", "any", _recording_command(rng, rec, work, base))
+    return Case(_tagged(kind, base), "any", _recording_command(rng, rec, work, base))
 
 
 def _negated(cell: str) -> str:
