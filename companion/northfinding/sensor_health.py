@@ -56,9 +56,9 @@ class GyroHealth:
     accel_mean_g: float = 1.0
     """Length of the dwell's mean specific force over its finite, in-range samples (g); NaN when none."""
     temp_bad: int = 0
+    """Temperature samples not finite or beyond +-MAX_PLAUSIBLE_TEMP_C."""
     temp_column: str = "temp_c"
     """The recording's column the temperature came from (an array's chip k > 0: temp{k}_c), for the reason."""
-    """Temperature samples not finite or beyond +-MAX_PLAUSIBLE_TEMP_C."""
 
     def problems(self) -> tuple[str, ...]:
         """Faults that make this dwell's gyro mean unusable, in words (empty when it is usable)."""

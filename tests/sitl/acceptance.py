@@ -270,13 +270,7 @@ def main(argv=None) -> int:
                                                         if "event paused: " in ln})}
     finally:
         (out / "figures.json").write_text(json.dumps(figures, indent=1))
-        for part in (gcs, observer):
-            if part is not None:
-                part.close()
-        for p in (service, mavproxy):
-            if p is not None:
-                harness.stop_process(p)
-        sitl.stop()
+        harness.tear_down((gcs, observer), (service, mavproxy), sitl)
     print(json.dumps(figures, indent=1))
     return 0
 

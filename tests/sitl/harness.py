@@ -69,13 +69,8 @@ class Sitl:
         _wait_port(SERVICE_PORT, 30.0)
 
     def stop(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        if self.proc is not None:
+            stop_process(self.proc, timeout_s=10.0)
         self.proc = None
 
     def restart(self) -> None:
@@ -235,6 +230,18 @@ def run_cli(args, cwd: Path, log_name: str, timeout_s: float | None = None, back
         return p
     p.wait(timeout_s)
     return p.returncode
+
+
+def tear_down(links, processes, sitl) -> None:
+    """The end of a SITL run, whatever of it was started (None: not started): the pymavlink connections
+    closed, the processes stopped (SIGTERM, then SIGKILL), the SITL last."""
+    for part in links:
+        if part is not None:
+            part.close()
+    for p in processes:
+        if p is not None:
+            stop_process(p)
+    sitl.stop()
 
 
 def stop_process(p, sig=signal.SIGTERM, timeout_s: float = 15.0) -> int:

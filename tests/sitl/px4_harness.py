@@ -16,10 +16,11 @@ NF_MAVPROXY (mavproxy.py; default: the one on PATH).
 
 import os
 import shutil
-import signal
 import subprocess
 import time
 from pathlib import Path
+
+from harness import stop_process
 
 SERVICE_UDP_PORT, PX4_ONBOARD_PORT, PX4_GCS_PORT, GCS_REMOTE_PORT = 14540, 14580, 18570, 14550
 GCS_UDP_PORT, OBSERVER_UDP_PORT = 14552, 14553
@@ -116,17 +117,13 @@ class Px4Sitl:
         return r.stdout + r.stderr
 
     def stop(self) -> None:
+        """PX4's own `shutdown` first (it saves its parameters), then SIGTERM, then SIGKILL."""
         if self.proc is not None and self.proc.poll() is None:
             self.shell("shutdown")
             try:
                 self.proc.wait(15)
             except subprocess.TimeoutExpired:
-                self.proc.send_signal(signal.SIGTERM)
-                try:
-                    self.proc.wait(10)
-                except subprocess.TimeoutExpired:
-                    self.proc.kill()
-                    self.proc.wait()
+                stop_process(self.proc, timeout_s=10.0)
         self.proc = None
 
     def restart(self) -> None:

@@ -75,12 +75,7 @@ def main(argv=None) -> int:
                "nf_state_max_gap_s": max((b - x for x, b in zip(nf_state_t, nf_state_t[1:])), default=None)}
     finally:
         (out / "router_probe.json").write_text(json.dumps(res, indent=1))
-        if gcs is not None:
-            gcs.close()
-        for p in (service, mavproxy):
-            if p is not None:
-                harness.stop_process(p)
-        sitl.stop()
+        harness.tear_down((gcs,), (service, mavproxy), sitl)
     print(json.dumps(res, indent=1))
     return 0
 
