@@ -35,6 +35,8 @@ class Autopilot:
     """Wall time between two messages we send on a real link (0: at once; mavlink/link.py set_pacing)."""
     yaw_reset_again_s: float | None = None
     """A new heading's reset_counter is changed once more this long after it (None: not)."""
+    unaided_yaw: str = ""
+    """What this autopilot's EKF does with its yaw once our heading stops (the service stopping), for the log."""
 
     @property
     def wanted(self) -> tuple[Wanted, ...]:
@@ -50,6 +52,7 @@ class Autopilot:
 class ArduPilot(Autopilot):
     kind = AutopilotKind.ARDUPILOT
     snaps_yaw_by_source_switch = True
+    unaided_yaw = "ArduSub EKF3 with EK3_SRC1_YAW=6 then holds its last yaw and drifts with its own gyro"
 
     def heading_message(self, mav, usec, heading_deg, sigma_deg, reset_counter, sysid, compid, command_ok):
         return injection.vision_position_estimate(mav, usec, heading_deg, sigma_deg, reset_counter)
@@ -78,9 +81,11 @@ class PX4(Autopilot):
     params_bytewise = True
     send_spacing_s = SEND_SPACING_S
     yaw_reset_again_s = YAW_RESET_AGAIN_S
-    firmware_caveat = ("service.autopilot px4: tested against PX4 SITL (SIH on the ground), not on a vehicle; the carried heading "
-                       "for 310 s there, not an hour; service.stillness must sit above the vehicle's rate noise and EKF2's velocity "
-                       "wander (docs/service.md, Measured on PX4 SITL)")
+    firmware_caveat = ("service.autopilot px4: tested against PX4 SITL (SIH on the ground, the carried heading for an hour), not on a "
+                       "vehicle; service.stillness must sit above the vehicle's rate noise and EKF2's velocity wander (docs/service.md, "
+                       "Measured on PX4 SITL)")
+    unaided_yaw = ("PX4 EKF2 with EKF2_MAG_TYPE=5 stops fusing vision yaw 0.4 s after our last sample and then drifts with its own "
+                   "gyro (4.5 deg within 36 min on PX4 SITL)")
 
     def heading_message(self, mav, usec, heading_deg, sigma_deg, reset_counter, sysid, compid, command_ok):
         """command_ok: whether PX4 accepted MAV_CMD_EXTERNAL_ATTITUDE_ESTIMATE (None: not yet known);

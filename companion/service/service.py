@@ -614,5 +614,5 @@ class NorthFinderService:
         if self.carried is not None and self.params.inject:
             self.statustext(MAV_SEVERITY_ERROR, "NF: stopped; autopilot yaw now unaided")
             self.event(f"service stopping ({why}): injection ends; the autopilot's EKF has no yaw aiding from now on "
-                       f"(ArduSub EKF3 with EK3_SRC1_YAW=6 then holds its last yaw and drifts with its own gyro)")
+                       f"({self.autopilot_strategy.unaided_yaw})")
         self.link.stop_tlog()

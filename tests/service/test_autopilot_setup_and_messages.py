@@ -5,6 +5,7 @@ import re
 from pathlib import Path
 
 import pymavlink
+import pytest
 import yaml
 from svc_support import after, bundle, serve_until
 
@@ -94,9 +95,23 @@ def test_run_with_px4_says_once_at_start_what_px4_sitl_did_not_show(tmp_path):
     try:
         serve_until(b, lambda s: False, max_s=2.0)
         said = [e for e in b.events if "PX4 SITL" in e]
-        assert said == ["service.autopilot px4: tested against PX4 SITL (SIH on the ground), not on a vehicle; the carried heading for "
-                        "310 s there, not an hour; service.stillness must sit above the vehicle's rate noise and EKF2's velocity wander "
-                        "(docs/service.md, Measured on PX4 SITL)"]
+        assert said == ["service.autopilot px4: tested against PX4 SITL (SIH on the ground, the carried heading for an hour), not on a "
+                        "vehicle; service.stillness must sit above the vehicle's rate noise and EKF2's velocity wander (docs/service.md, "
+                        "Measured on PX4 SITL)"]
+    finally:
+        b.close()
+
+
+@pytest.mark.parametrize("autopilot,says,not_says", [("px4", "PX4 EKF2", "ArduSub"), ("ardupilot", "ArduSub EKF3", "PX4")])
+def test_stopping_while_injecting_says_what_this_autopilot_s_ekf_does_next(tmp_path, autopilot, says, not_says):
+    """Seen on PX4 SITL: the stop's log line spoke of ArduSub's EKF3 to a PX4 operator."""
+    b = bundle(tmp_path, service={"autopilot": autopilot})
+    try:
+        after(b, 1.0, lambda now: b.ground_station.start(laps=1))
+        serve_until(b, lambda s: s.carried is not None, max_s=600.0)
+        b.service.shutdown("SIGTERM")
+        stop = [e for e in b.events if e.startswith("service stopping (SIGTERM)")]
+        assert len(stop) == 1 and says in stop[0] and not_says not in stop[0]
     finally:
         b.close()
 
