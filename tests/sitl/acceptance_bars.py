@@ -78,3 +78,7 @@ def test_sigterm_stops_cleanly_and_says_the_yaw_is_unaided(figures):
     s = figures["sigterm"]
     assert s["rc"] == 143 and set(s["journals"].values()) <= {"done", "failed"}
     assert any("unaided" in t for t in s["texts"])
+
+
+__all__ = [name for name in dir() if name.startswith("test_")]
+"""What a firmware's test module takes with `from acceptance_bars import *`: the tests, nothing else."""
