@@ -83,6 +83,14 @@ SUPPLY_HINT = "give it with --gyro-g-sensitivity X (deg/s/g) or --gyro-part NAME
 """How `replay` and `analyze` supply what a recording's `sensors` block lacks (cli.py)."""
 
 
+def part_figures(sensors: dict) -> GyroFigures | None:
+    """The data-sheet figures of the gyro part a recording's `sensors` block names (its `gyro`: the part's
+    name, or a mapping with `part`); None when it names none. KeyError (figures_for) for a part not known."""
+    part = sensors.get(PART_KEY)
+    name = part.get("part") if isinstance(part, dict) else part
+    return None if name is None else figures_for(str(name))
+
+
 def g_sensitivity_from_sensors(sensors: dict | None) -> tuple[float, str]:
     """The gyro g-sensitivity prior a recording's `sensors` block gives, and where it came from: its
     `gyro_g_sensitivity_dps_per_g` (the config's or a simulated unit's figure), else the data-sheet figure
@@ -92,14 +100,12 @@ def g_sensitivity_from_sensors(sensors: dict | None) -> tuple[float, str]:
     value = sensors.get(G_SENSITIVITY_KEY)
     if value is not None:
         return float(value), ""
-    part = sensors.get(PART_KEY)
-    name = part.get("part") if isinstance(part, dict) else part
-    if name is not None:
-        try:
-            f = figures_for(str(name))
-        except KeyError as exc:
-            raise MethodInputError(f"recording.yaml sensors: {exc.args[0]}, and it gives no sensors.{G_SENSITIVITY_KEY}: "
-                                   f"method 'kalman' needs the gyro's g-sensitivity; {SUPPLY_HINT}") from None
+    try:
+        f = part_figures(sensors)
+    except KeyError as exc:
+        raise MethodInputError(f"recording.yaml sensors: {exc.args[0]}, and it gives no sensors.{G_SENSITIVITY_KEY}: "
+                               f"method 'kalman' needs the gyro's g-sensitivity; {SUPPLY_HINT}") from None
+    if f is not None:
         return f.g_sensitivity_dps_per_g, f"g-sensitivity prior: {f.display_name} data sheet {f.g_sensitivity_dps_per_g} deg/s/g (recording does not give {G_SENSITIVITY_KEY})"
     raise MethodInputError(f"recording.yaml sensors gives neither sensors.{G_SENSITIVITY_KEY} nor sensors.{PART_KEY} (the part): "
                            f"method 'kalman' needs the gyro's g-sensitivity; {SUPPLY_HINT} (known parts: {', '.join(PART_NAMES)})")

@@ -8,7 +8,7 @@ from companion.domain.enums import Method
 from companion.domain.exceptions import MethodInputError
 from companion.northfinding.accel_correction import AccelTemperatureModel
 from companion.northfinding.heading_result import HeadingResult
-from companion.domain.gyro_datasheets import PART_KEY, figures_for, g_sensitivity_from_sensors
+from companion.domain.gyro_datasheets import g_sensitivity_from_sensors, part_figures
 from companion.northfinding.kalman_method import estimate_kalman
 from companion.northfinding.carousel_method import estimate_carousel
 from companion.northfinding.dwell_stats import DwellStats, require_stats
@@ -87,10 +87,8 @@ def alignment_floor_sd_deg(sensors: dict | None) -> tuple[float, str]:
     value = sensors.get(CROSS_AXIS_KEY)
     source = ""
     if value is None:
-        part = sensors.get(PART_KEY)
-        name = part.get("part") if isinstance(part, dict) else part
         try:
-            f = figures_for(str(name)) if name is not None else None
+            f = part_figures(sensors)
         except KeyError:
             f = None
         if f is None:
