@@ -20,14 +20,12 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from svc_support import after, bundle, serve_until
 
-from companion.mavlink import dialect
 from companion.mavlink import enums as mavlink
 
 EXAMPLES = int(os.environ.get("NF_SEQ_FUZZ_EXAMPLES", "8"))
 MOVE_AFTER_ARM_S = 2.5
 """The HEARTBEAT's period (1 s), the service's poll, one 16-step chunk and a settle: what a move may take
 after the autopilot armed before the service has heard it and stopped."""
-D = dialect.load()
 FLOATS = st.one_of(st.sampled_from([0.0, 1.0, 2.0, 3.0, -1.0, 0.5, 5000.0, 1e9, math.nan, math.inf]), st.floats(-1e3, 1e3, width=32))
 GOOD_START = st.tuples(st.sampled_from([0.0, 1.0, 2.0]), st.sampled_from([0.0, 1.0, 0.05]), st.sampled_from([0.0, 1.0, 2.0]),
                        st.sampled_from([0.0, 30.0, 120.0]))
@@ -57,26 +55,21 @@ SEQUENCES = st.tuples(
 LAST_EVENT_S = 302.0
 
 
-def _send(gcs, what, args) -> int | None:
-    """Send one command from the ground station; the COMMAND_LONG's id when it is one for us."""
+def _send(gcs, what, args) -> None:
+    """Send one command from the ground station."""
     if what == "start":
         gcs.start(*args)
-        return D.MAV_CMD_NORTH_FINDER_START
-    if what == "cancel":
+    elif what == "cancel":
         gcs.cancel()
-        return D.MAV_CMD_NORTH_FINDER_CANCEL
-    if what == "homed":
+    elif what == "homed":
         gcs.homed(*args)
-        return D.MAV_CMD_NORTH_FINDER_HOMED
-    if what == "command_cancel":
+    elif what == "command_cancel":
         gcs.command_cancel()
-        return None
-    if what == "param_set":
+    elif what == "param_set":
         gcs.param_set(*args)
-        return None
-    command, params = args
-    gcs.mav.command_long_send(gcs.target_system, gcs.target_component, command, 0, *params)
-    return command
+    else:
+        command, params = args
+        gcs.mav.command_long_send(gcs.target_system, gcs.target_component, command, 0, *params)
 
 
 def _watch_commands(s):

@@ -6,6 +6,8 @@ prefix): without a `figures` fixture the tests have nothing to judge."""
 import json
 import os
 
+import acceptance
+
 from companion.domain import live_settings
 from companion.mavlink import enums as mavlink
 
@@ -13,7 +15,7 @@ QGC_ACK_TIMEOUT_S = 1.2
 """QGroundControl gives up on a command after 1.2 s without an ack (MavCommandQueue::_ackTimeoutMSecs)."""
 
 
-def run_acceptance(acceptance, out, *args) -> dict:
+def run_acceptance(out, *args) -> dict:
     """One acceptance.py run into `out` (NF_SITL_CARRY_S: how long the carry is watched, default 300 s): its figures."""
     acceptance.main(["--out", str(out), *args, "--carry-s", os.environ.get("NF_SITL_CARRY_S", "300")])
     return json.loads((out / "figures.json").read_text())

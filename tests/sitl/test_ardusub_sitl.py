@@ -6,7 +6,6 @@ ArduSub shows."""
 
 import pytest
 
-import acceptance
 import harness
 from acceptance_bars import *  # noqa: F403  (the bars every autopilot meets, collected here)
 from acceptance_bars import run_acceptance
@@ -16,7 +15,7 @@ pytestmark = [pytest.mark.sitl, pytest.mark.skipif(harness.ardusub_binary() is N
 
 @pytest.fixture(scope="module")
 def figures(tmp_path_factory):
-    return run_acceptance(acceptance, tmp_path_factory.mktemp("sitl"))
+    return run_acceptance(tmp_path_factory.mktemp("sitl"))
 
 
 def test_ekf3_says_it_aligned_its_yaw_to_our_first_heading(figures):

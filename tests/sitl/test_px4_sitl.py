@@ -5,7 +5,6 @@ through acceptance.py --autopilot px4; NF_SITL_CARRY_S sets how long the carried
 
 import pytest
 
-import acceptance
 import px4_harness
 from acceptance_bars import *  # noqa: F403  (the bars every autopilot meets, collected here)
 from acceptance_bars import run_acceptance
@@ -15,5 +14,5 @@ pytestmark = [pytest.mark.sitl, pytest.mark.slow, pytest.mark.skipif(px4_harness
 
 @pytest.fixture(scope="module")
 def figures(tmp_path_factory):
-    return run_acceptance(acceptance, tmp_path_factory.mktemp("px4"), "--autopilot", "px4")
+    return run_acceptance(tmp_path_factory.mktemp("px4"), "--autopilot", "px4")
 
